@@ -1,0 +1,43 @@
+"""The machine: MJCF structure (gantry.xml), parameters and analytic model."""
+
+import pathlib
+
+from .analytic import (
+    actuator_to_generalised,
+    coulomb_viscous_force,
+    mass_matrix,
+    phi12,
+    yaw_modal_inertia,
+    yaw_natural_frequency,
+)
+from .parameters import (
+    TABLE_I,
+    GantryParameters,
+    ParameterFileError,
+    load_parameters,
+    save_parameters,
+)
+
+MODELS_DIR = pathlib.Path(__file__).resolve().parent
+"""Folder holding gantry.xml, scene.xml and table1.toml."""
+GANTRY_XML = MODELS_DIR / "gantry.xml"
+SCENE_XML = MODELS_DIR / "scene.xml"
+TABLE_I_TOML = MODELS_DIR / "table1.toml"
+
+__all__ = [
+    "GANTRY_XML",
+    "MODELS_DIR",
+    "SCENE_XML",
+    "TABLE_I",
+    "TABLE_I_TOML",
+    "GantryParameters",
+    "ParameterFileError",
+    "actuator_to_generalised",
+    "coulomb_viscous_force",
+    "load_parameters",
+    "mass_matrix",
+    "phi12",
+    "save_parameters",
+    "yaw_modal_inertia",
+    "yaw_natural_frequency",
+]

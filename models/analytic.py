@@ -1,0 +1,73 @@
+"""Closed-form results of the paper's lumped model, for tests and controllers.
+
+Conventions and corrected signs are those of ``shared/notes/gantry-model.md``:
+coordinates q = (X, Θ, Y), generalised forces Q = (F1 + F2, (F1 - F2) L_b/2, F_y).
+Pure numpy: nothing here imports MuJoCo.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .parameters import GantryParameters
+
+__all__ = [
+    "actuator_to_generalised",
+    "coulomb_viscous_force",
+    "mass_matrix",
+    "phi12",
+    "yaw_modal_inertia",
+    "yaw_natural_frequency",
+]
+
+
+def mass_matrix(p: GantryParameters, y: float) -> np.ndarray:
+    """3x3 inertia matrix in (X, Θ, Y) at Θ = 0: eq. (12) plus M23 = -m_h d.
+
+    Args:
+      p: parameter set.
+      y: payload position Y along the cross-arm, m.
+
+    Returns:
+      M in kg, kg m and kg m^2 entries, symmetric.
+    """
+    m12 = (p.m_1 - p.m_2) * p.L_b / 2.0 - p.m_h * y
+    m22 = p.J_b + p.J_h + (p.m_1 + p.m_2) * p.L_b**2 / 4.0 + p.m_h * (p.d**2 + y**2)
+    m23 = -p.m_h * p.d
+    return np.array(
+        [
+            [p.total_mass, m12, 0.0],
+            [m12, m22, m23],
+            [0.0, m23, p.m_h],
+        ]
+    )
+
+
+def actuator_to_generalised(p: GantryParameters) -> np.ndarray:
+    """3x3 matrix B with Q = B (F1, F2, F_y): eq. (6) at Θ = 0, friction aside."""
+    half = p.L_b / 2.0
+    return np.array([[1.0, 1.0, 0.0], [half, -half, 0.0], [0.0, 0.0, 1.0]])
+
+
+def phi12(p: GantryParameters, y: float) -> float:
+    """Modal coupling φ12 = -M12/M11 of eq. (29), corrected (m_b + m_h, L_b), m."""
+    return (p.m_h * y - (p.m_1 - p.m_2) * p.L_b / 2.0) / p.total_mass
+
+
+def yaw_modal_inertia(p: GantryParameters, y: float) -> float:
+    """Rotary inertia about the centre of mass, M22 - M12²/M11 (eq. 33), kg m^2."""
+    m = mass_matrix(p, y)
+    return float(m[1, 1] - m[0, 1] ** 2 / m[0, 0])
+
+
+def yaw_natural_frequency(p: GantryParameters, y: float) -> float:
+    """Undamped yaw natural frequency ω2 of eq. (28), rad/s."""
+    return math.sqrt((p.k_b1 + p.k_b2) / yaw_modal_inertia(p, y))
+
+
+def coulomb_viscous_force(coulomb: float, viscous: float, velocity: float) -> float:
+    """Friction force c_c sign(v) + c_g v that an axis must overcome, N."""
+    sliding = math.copysign(coulomb, velocity) if velocity != 0.0 else 0.0
+    return sliding + viscous * velocity

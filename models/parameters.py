@@ -1,0 +1,192 @@
+"""The gantry's physical parameters: Table I of the paper, one source of truth.
+
+The same :class:`GantryParameters` configures the MJCF twin (``twin.build``),
+the analytic model (``models.analytic``) and the controllers. Keys are Table I's
+symbols; every value is in SI units.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import tomllib
+from collections.abc import Mapping
+from typing import Any
+
+__all__ = [
+    "TABLE_I",
+    "GantryParameters",
+    "ParameterFileError",
+    "load_parameters",
+    "save_parameters",
+]
+
+# Symbol -> (unit, description, rule). Order is Table I's.
+_POSITIVE = "positive"
+_NON_NEGATIVE = "non-negative"
+_FINITE = "finite"
+_FIELDS: dict[str, tuple[str, str, str]] = {
+    "m_b": ("kg", "mass of the moving cross-arm", _POSITIVE),
+    "m_h": ("kg", "mass of the payload (Y axis)", _POSITIVE),
+    "m_1": ("kg", "mass of actuator X1", _POSITIVE),
+    "m_2": ("kg", "mass of actuator X2", _POSITIVE),
+    "J_b": ("kg m^2", "yaw inertia of the cross-arm about its centre of mass", _POSITIVE),
+    "J_h": ("kg m^2", "yaw inertia of the payload about its centre of mass", _POSITIVE),
+    "c_g1": ("N/(m/s)", "viscous friction of actuator X1", _NON_NEGATIVE),
+    "c_g2": ("N/(m/s)", "viscous friction of actuator X2", _NON_NEGATIVE),
+    "c_y": ("N/(m/s)", "viscous friction of the payload (Y axis)", _NON_NEGATIVE),
+    "c_b1": ("N m/(rad/s)", "viscous friction of flexible joint 1", _NON_NEGATIVE),
+    "c_b2": ("N m/(rad/s)", "viscous friction of flexible joint 2", _NON_NEGATIVE),
+    "c_c1": ("N", "Coulomb friction of actuator X1", _NON_NEGATIVE),
+    "c_c2": ("N", "Coulomb friction of actuator X2", _NON_NEGATIVE),
+    "c_cy": ("N", "Coulomb friction of the payload (Y axis)", _NON_NEGATIVE),
+    "k_b1": ("N m/rad", "stiffness of flexible joint 1", _POSITIVE),
+    "k_b2": ("N m/rad", "stiffness of flexible joint 2", _POSITIVE),
+    "L_b": ("m", "length of the cross-arm (rail spacing)", _POSITIVE),
+    "L_h": ("m", "length of the payload along the cross-arm", _POSITIVE),
+    "d": ("m", "offset of the payload centre of mass from the cross-arm axis", _FINITE),
+}
+
+
+class ParameterFileError(ValueError):
+    """A parameter file cannot be read or holds an invalid value."""
+
+
+def _check(key: str, value: Any) -> float:
+    """Returns ``value`` as a float, or raises ``ValueError`` naming ``key``."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"parameter '{key}' must be a number, got {value!r}")
+    number = float(value)
+    rule = _FIELDS[key][2]
+    if not math.isfinite(number):
+        raise ValueError(f"parameter '{key}' must be finite, got {value!r}")
+    if rule == _POSITIVE and number <= 0.0:
+        raise ValueError(f"parameter '{key}' must be > 0, got {value!r}")
+    if rule == _NON_NEGATIVE and number < 0.0:
+        raise ValueError(f"parameter '{key}' must be >= 0, got {value!r}")
+    return number
+
+
+@dataclasses.dataclass(frozen=True)
+class GantryParameters:
+    """Physical parameters of the dual-drive gantry (Table I symbols, SI units).
+
+    Attributes:
+      m_b, m_h, m_1, m_2: masses of cross-arm, payload, carriages X1 and X2, kg.
+      J_b, J_h: yaw inertias of cross-arm and payload about their centres, kg m^2.
+      c_g1, c_g2, c_y: viscous friction of X1, X2 and Y, N/(m/s).
+      c_b1, c_b2: viscous friction of the two flexible joints, N m/(rad/s).
+      c_c1, c_c2, c_cy: Coulomb friction of X1, X2 and Y, N.
+      k_b1, k_b2: stiffness of the two flexible joints, N m/rad.
+      L_b: cross-arm length (distance between the rails), m.
+      L_h: payload length along the cross-arm, m.
+      d: payload centre-of-mass offset from the cross-arm axis, m.
+    """
+
+    m_b: float = 22.8
+    m_h: float = 10.1
+    m_1: float = 10.2
+    m_2: float = 10.7
+    J_b: float = 1.0
+    J_h: float = 0.05
+    c_g1: float = 14.5
+    c_g2: float = 20.3
+    c_y: float = 10.0
+    c_b1: float = 9.0
+    c_b2: float = 9.0
+    c_c1: float = 16.8
+    c_c2: float = 18.35
+    c_cy: float = 11.6
+    k_b1: float = 1987.5
+    k_b2: float = 1987.5
+    L_b: float = 0.725
+    L_h: float = 0.25
+    d: float = 0.1
+
+    def __post_init__(self) -> None:
+        for key in _FIELDS:
+            object.__setattr__(self, key, _check(key, getattr(self, key)))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> GantryParameters:
+        """Builds a parameter set from a mapping holding every Table I key once."""
+        unknown = sorted(set(values) - set(_FIELDS))
+        if unknown:
+            raise ValueError(f"unknown parameter '{unknown[0]}'")
+        missing = [key for key in _FIELDS if key not in values]
+        if missing:
+            raise ValueError(f"missing parameter '{missing[0]}'")
+        return cls(**{key: values[key] for key in _FIELDS})
+
+    def as_dict(self) -> dict[str, float]:
+        """Returns ``{symbol: value}`` in Table I order."""
+        return {key: getattr(self, key) for key in _FIELDS}
+
+    def replace(self, **changes: float) -> GantryParameters:
+        """Returns a copy with ``changes`` applied (and validated)."""
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def total_mass(self) -> float:
+        """m_1 + m_2 + m_b + m_h, kg: the mass translated by X (eq. 18)."""
+        return self.m_1 + self.m_2 + self.m_b + self.m_h
+
+    @staticmethod
+    def unit(key: str) -> str:
+        """SI unit of the parameter ``key``."""
+        return _FIELDS[key][0]
+
+    @staticmethod
+    def description(key: str) -> str:
+        """One-line description of the parameter ``key``."""
+        return _FIELDS[key][1]
+
+    @staticmethod
+    def keys() -> tuple[str, ...]:
+        """The Table I symbols, in Table I order."""
+        return tuple(_FIELDS)
+
+
+TABLE_I = GantryParameters()
+"""Table I of the paper: the default machine."""
+
+
+def _read_toml(path: pathlib.Path) -> dict[str, Any]:
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except IsADirectoryError:
+        raise ParameterFileError(f"{path}: is a directory, expected a TOML file") from None
+    except OSError as error:
+        raise ParameterFileError(f"{path}: cannot read ({error.strerror})") from None
+    except UnicodeDecodeError:
+        raise ParameterFileError(f"{path}: not UTF-8 text") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise ParameterFileError(f"{path}: invalid TOML ({error})") from None
+
+
+def load_parameters(path: str | pathlib.Path) -> GantryParameters:
+    """Reads a parameter file: TOML, one ``symbol = value`` per Table I key.
+
+    Raises:
+      ParameterFileError: the file is unreadable, not TOML, or a key is
+        missing, unknown or out of range; the message names file and key.
+    """
+    path = pathlib.Path(path)
+    values = _read_toml(path)
+    try:
+        return GantryParameters.from_mapping(values)
+    except ValueError as error:
+        raise ParameterFileError(f"{path}: {error}") from None
+
+
+def save_parameters(params: GantryParameters, path: str | pathlib.Path) -> None:
+    """Writes ``params`` as a TOML file that :func:`load_parameters` reads back exactly."""
+    lines = ["# gantry-twin parameter set: Table I symbols, SI units."]
+    for key, value in params.as_dict().items():
+        # repr() of a float round-trips exactly and is valid TOML.
+        lines.append(f"{key} = {value!r}  # {GantryParameters.unit(key)}, "
+                     f"{GantryParameters.description(key)}")
+    pathlib.Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")

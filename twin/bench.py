@@ -1,0 +1,68 @@
+"""``gantry-twin bench``: closed-loop cost against bare ``mj_step``, like testspeed.
+
+Both figures are measured in the same process on the same model and number of
+steps; the reported ratio is what the control callback and recording add.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from typing import Any
+
+import mujoco
+
+from gantry_twin.controllers import make_controller
+
+from .machine import GantryTwin
+from .runner import DEFAULT_CONTROL_RATE_HZ, simulate
+from .scenarios import get_scenario
+
+__all__ = ["run_bench"]
+
+
+def _bare_step_time(twin: GantryTwin, steps: int) -> float:
+    """Seconds per mj_step, stepping in C with constant forces and no callback."""
+    twin.reset(-0.2, -0.2, 0.2)
+    # Sliding on all axes, as in a move: the friction rows stay active.
+    twin.data.ctrl[:] = (30.0, 30.0, 15.0)
+    start = time.perf_counter()
+    mujoco.mj_step(twin.model, twin.data, nstep=steps)
+    return (time.perf_counter() - start) / steps
+
+
+def _closed_loop_step_time(twin: GantryTwin, rate_hz: float) -> tuple[float, int]:
+    """Seconds per mj_step of a p2p-sync run with controller and recording."""
+    reference = get_scenario("p2p-sync").reference(rate_hz)
+    controller = make_controller("independent-pid", twin.params, 1.0 / rate_hz,
+                                 twin.force_limits)
+    start = time.perf_counter()
+    recording = simulate(twin, controller, reference, control_rate_hz=rate_hz)
+    elapsed = time.perf_counter() - start
+    steps = recording.ticks * round(1.0 / rate_hz / twin.model.opt.timestep)
+    return elapsed / steps, steps
+
+
+def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ
+              ) -> dict[str, Any]:
+    """Best-of-``repeats`` per-step times, bare and closed loop, and their ratio."""
+    if repeats < 1:
+        raise ValueError(f"--repeats must be >= 1, got {repeats}")
+    twin = GantryTwin()
+    closed, steps = min(_closed_loop_step_time(twin, control_rate_hz) for _ in range(repeats))
+    bare = min(_bare_step_time(twin, steps) for _ in range(repeats))
+    timestep = float(twin.model.opt.timestep)
+    return {
+        "bare_step_us": bare * 1e6,
+        "closed_loop_step_us": closed * 1e6,
+        "ratio": closed / bare,
+        "realtime_factor": timestep / closed,
+        "steps": steps,
+        "repeats": repeats,
+        "control_rate_hz": control_rate_hz,
+        "timestep_s": timestep,
+        "integrator": mujoco.mjtIntegrator(twin.model.opt.integrator).name,
+        "mujoco": mujoco.__version__,
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+    }

@@ -1,0 +1,147 @@
+"""Builds the MuJoCo twin: the MJCF structure of models/ with a parameter set applied.
+
+``models/gantry.xml`` holds the structure; every value that depends on the
+parameters is listed once in :func:`_assignments` and written from there,
+both into the MjSpec and, at full precision, into an exported MJCF file.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+
+import mujoco
+
+from gantry_twin.models import GANTRY_XML, SCENE_XML, TABLE_I, GantryParameters
+
+__all__ = [
+    "FLEXURE2_MASS_FRACTION",
+    "FLEXURE2_YAW_INERTIA_FRACTION",
+    "build_model",
+    "build_spec",
+    "write_xml",
+]
+
+FLEXURE2_MASS_FRACTION = 0.05
+"""Share of m_2 carried by the flexure-2 body (it translates with carriage 2)."""
+FLEXURE2_YAW_INERTIA_FRACTION = 0.001
+"""Share of J_b carried by the flexure-2 body (it yaws with the cross-arm)."""
+_CARRIAGE_INERTIA = 0.02
+"""Rotary inertia of a carriage, kg m^2: it never rotates, so it does not act."""
+_LAYER = 0.04
+"""Height step between rails, carriages, cross-arm and payload, m (visual only)."""
+
+# (kind, name, spec attribute, value); a spec attribute maps to an MJCF one below.
+_Assignment = tuple[str, str, str, float | Sequence[float]]
+_XML_ATTRIBUTE = {
+    ("body", "pos"): (None, "pos"),
+    ("body", "mass"): ("inertial", "mass"),
+    ("body", "inertia"): ("inertial", "diaginertia"),
+    ("body", "ipos"): ("inertial", "pos"),
+    ("joint", "pos"): (None, "pos"),
+    ("joint", "damping"): (None, "damping"),
+    ("joint", "frictionloss"): (None, "frictionloss"),
+    ("joint", "stiffness"): (None, "stiffness"),
+    ("geom", "pos"): (None, "pos"),
+    ("geom", "size"): (None, "size"),
+}
+
+
+def _body(name: str, mass: float, yaw_inertia: float,
+          ipos: Sequence[float] = (0.0, 0.0, 0.0)) -> list[_Assignment]:
+    # Only the z inertia acts (planar stage); an isotropic tensor keeps it valid.
+    return [("body", name, "mass", mass), ("body", name, "inertia", [yaw_inertia] * 3),
+            ("body", name, "ipos", list(ipos))]
+
+
+def _joint(name: str, damping: float, frictionloss: float = 0.0,
+           stiffness: float = 0.0) -> list[_Assignment]:
+    return [("joint", name, "damping", damping), ("joint", name, "frictionloss", frictionloss),
+            ("joint", name, "stiffness", stiffness)]
+
+
+def _assignments(p: GantryParameters, spec: mujoco.MjSpec) -> list[_Assignment]:
+    """Every parameter-dependent value of the MJCF."""
+    half = p.L_b / 2.0
+    flexure_mass = FLEXURE2_MASS_FRACTION * p.m_2
+    flexure_yaw = FLEXURE2_YAW_INERTIA_FRACTION * p.J_b
+    arm, payload = spec.geom("crossarm").size, spec.geom("payload").size
+    return [
+        ("body", "carriage1", "pos", [0.0, -half, 0.0]),
+        ("body", "carriage2", "pos", [0.0, half, 0.0]),
+        ("body", "crossarm", "pos", [0.0, half, _LAYER]),
+        ("joint", "flex1", "pos", [0.0, -half, 0.0]),
+        ("geom", "rail1", "pos", [0.0, -half, -0.03]),
+        ("geom", "rail2", "pos", [0.0, half, -0.03]),
+        ("geom", "crossarm", "size", [arm[0], half, arm[2]]),
+        ("geom", "payload", "size", [payload[0], p.L_h / 2.0, payload[2]]),
+        ("geom", "payload", "pos", [-p.d, 0.0, 0.0]),
+        *_body("carriage1", p.m_1, _CARRIAGE_INERTIA),
+        *_body("carriage2", p.m_2 - flexure_mass, _CARRIAGE_INERTIA),
+        *_body("flexure2", flexure_mass, flexure_yaw),
+        *_body("crossarm", p.m_b, p.J_b - flexure_yaw),
+        *_body("payload", p.m_h, p.J_h, (-p.d, 0.0, 0.0)),
+        *_joint("x1", p.c_g1, p.c_c1),
+        *_joint("x2", p.c_g2, p.c_c2),
+        *_joint("y", p.c_y, p.c_cy),
+        *_joint("flex1", p.c_b1, stiffness=p.k_b1),
+        *_joint("flex2", p.c_b2, stiffness=p.k_b2),
+    ]
+
+
+def _set(spec: mujoco.MjSpec, kind: str, name: str, attribute: str,
+         value: float | Sequence[float]) -> None:
+    element = getattr(spec, kind)(name)
+    if kind == "joint" and attribute in ("damping", "stiffness"):
+        value = [value, 0.0, 0.0]  # MuJoCo 4 stores polynomial coefficients
+    setattr(element, attribute, value)
+
+
+def build_spec(params: GantryParameters = TABLE_I, *, scene: bool = False) -> mujoco.MjSpec:
+    """Returns the gantry's MjSpec with ``params`` applied.
+
+    Args:
+      params: physical parameters; Table I by default.
+      scene: start from models/scene.xml (floor, lights, camera) instead of
+        the bare machine in models/gantry.xml.
+    """
+    spec = mujoco.MjSpec.from_file(str(SCENE_XML if scene else GANTRY_XML))
+    for assignment in _assignments(params, spec):
+        _set(spec, *assignment)
+    return spec
+
+
+def build_model(params: GantryParameters = TABLE_I, *, scene: bool = False) -> mujoco.MjModel:
+    """Returns the compiled twin for ``params`` (see :func:`build_spec`)."""
+    return build_spec(params, scene=scene).compile()
+
+
+def _text(value: float | Sequence[float]) -> str:
+    # repr() round-trips a float exactly; MjSpec.to_xml keeps 6 digits only.
+    values = value if isinstance(value, Sequence) else [value]
+    return " ".join(repr(float(v)) for v in values)
+
+
+def write_xml(params: GantryParameters, path: str | pathlib.Path) -> None:
+    """Writes the scene with ``params`` applied as one standalone MJCF file.
+
+    Element names are those of models/gantry.xml; parameter values are
+    written at full double precision.
+    """
+    spec = build_spec(params, scene=True)
+    spec.compile()
+    root = ET.fromstring(spec.to_xml())
+    for kind, name, attribute, value in _assignments(params, spec):
+        child, xml_attribute = _XML_ATTRIBUTE[(kind, attribute)]
+        element = root.find(f".//{kind}[@name='{name}']")
+        if element is None:
+            raise RuntimeError(f"MJCF export lost {kind} '{name}'")
+        if child is not None:
+            element = element.find(child)
+            if element is None:
+                raise RuntimeError(f"MJCF export lost the {child} of {kind} '{name}'")
+        element.set(xml_attribute, _text(value))
+    ET.indent(root, space="  ")
+    tree = ET.ElementTree(root)
+    tree.write(path, encoding="unicode", xml_declaration=False)

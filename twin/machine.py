@@ -1,0 +1,92 @@
+"""The gantry twin: compiled model and state, held by a dm_control Physics."""
+
+from __future__ import annotations
+
+import math
+import os
+
+# dm_control picks an OpenGL backend on import; the twin never renders with
+# it, and a headless machine has no display for GLFW.
+if "DISPLAY" not in os.environ:
+    os.environ.setdefault("MUJOCO_GL", "disable")
+
+import mujoco
+from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco import wrapper
+
+from gantry_twin.models import TABLE_I, GantryParameters
+
+from .build import build_model
+
+__all__ = ["ACTUATORS", "ENCODERS", "GantryTwin"]
+
+ACTUATORS = ("F1", "F2", "Fy")
+"""Motor names, in the order of the force vector (F1, F2, Fy)."""
+ENCODERS = ("x1_pos", "x2_pos", "y_pos", "x1_vel", "x2_vel", "y_vel")
+"""Encoder sensors, in the order of the measurement vector."""
+
+
+class GantryTwin:
+    """The machine built from a parameter set.
+
+    Args:
+      params: physical parameters; Table I by default.
+      model: an already compiled model to wrap instead (for example one read
+        back from a file written by ``gantry-twin model``).
+    """
+
+    def __init__(self, params: GantryParameters = TABLE_I,
+                 model: mujoco.MjModel | None = None) -> None:
+        self.params = params
+        self.physics = dm_mujoco.Physics.from_model(
+            wrapper.MjModel(model if model is not None else build_model(params)))
+        named = self.physics.named.model
+        spacing = named.body_pos["carriage2", "y"] - named.body_pos["carriage1", "y"]
+        self.rail_spacing = float(spacing)
+        """Distance between the rails, m (L_b)."""
+        ranges = named.actuator_ctrlrange
+        self.force_limits = tuple(float(ranges[name, 1]) for name in ACTUATORS)
+        """Motor force limits F1, F2, Fy, N."""
+        self.encoder_slice = self._sensor_slice(ENCODERS)
+        """Slice of sensordata holding the encoders, in ENCODERS order."""
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The raw compiled model."""
+        return self.physics.model.ptr
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The raw simulation state."""
+        return self.physics.data.ptr
+
+    def _sensor_slice(self, names: tuple[str, ...]) -> slice:
+        model = self.model
+        adr = [int(model.sensor(name).adr[0]) for name in names]
+        if adr != list(range(adr[0], adr[0] + len(adr))):
+            raise ValueError(f"sensors {names} are not contiguous in models/gantry.xml")
+        return slice(adr[0], adr[0] + len(adr))
+
+    def reset(self, x1: float = 0.0, x2: float = 0.0, y: float = 0.0) -> None:
+        """Puts the stage at rest at encoder positions (x1, x2, y), loop closed.
+
+        Args:
+          x1, x2: carriage positions, m; their difference sets the yaw
+            Θ = asin((x1 - x2) / L_b) (eq. 1, corrected).
+          y: payload position along the cross-arm, m.
+        """
+        ratio = (x1 - x2) / self.rail_spacing
+        if abs(ratio) >= 1.0:
+            raise ValueError(f"x1 - x2 = {x1 - x2!r} m exceeds the rail spacing")
+        theta = math.asin(ratio)
+        physics = self.physics
+        with physics.reset_context():
+            qpos = physics.named.data.qpos
+            qpos["x1"], qpos["x2"], qpos["y"] = x1, x2, y
+            qpos["flex1"] = qpos["flex2"] = theta
+            # Cross-arm hinged at carriage 1: its far end sits L_b (1 - cos Θ) short.
+            qpos["transverse2"] = -self.rail_spacing * (1.0 - math.cos(theta))
+
+    def yaw(self) -> float:
+        """Cross-arm yaw Θ, rad (the flexure-1 angle)."""
+        return float(self.physics.named.data.qpos["flex1"])

@@ -1,0 +1,71 @@
+"""One scenario run end to end: twin, controller, reference, metrics."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller, make_controller
+from gantry_twin.models import TABLE_I, GantryParameters
+
+from .machine import GantryTwin
+from .metrics import compute_metrics
+from .runner import DEFAULT_CONTROL_RATE_HZ, Recording, simulate
+from .scenarios import PointToPoint
+
+__all__ = ["RunResult", "run_scenario"]
+
+
+@dataclasses.dataclass(frozen=True)
+class RunResult:
+    """What a scenario run produced.
+
+    Attributes:
+      scenario: the scenario run.
+      controller: the controller instance (its ``gains`` are the tuning).
+      params: the machine's parameters.
+      recording: per-tick data up to the end or the fault.
+      metrics: :func:`twin.metrics.compute_metrics` of the recording.
+    """
+
+    scenario: PointToPoint
+    controller: Controller
+    params: GantryParameters
+    recording: Recording
+    metrics: dict[str, Any]
+
+    def as_json(self) -> dict[str, Any]:
+        """``{"scenario", "controller", "params", "metrics"[, "fault"]}``."""
+        out: dict[str, Any] = {
+            "scenario": self.scenario.name,
+            "controller": self.controller.name,
+            "params": self.params.as_dict(),
+            "metrics": self.metrics,
+        }
+        if self.recording.fault is not None:
+            out["fault"] = dataclasses.asdict(self.recording.fault)
+        return out
+
+
+def run_scenario(scenario: PointToPoint, controller_name: str = "independent-pid", *,
+                 params: GantryParameters = TABLE_I,
+                 model_params: GantryParameters | None = None,
+                 control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
+                 bandwidth: Bandwidth = DEFAULT_BANDWIDTH) -> RunResult:
+    """Runs ``scenario`` on the twin built from ``params``.
+
+    Args:
+      scenario: what to run.
+      controller_name: a key of ``controllers.CONTROLLERS``.
+      params: the machine (the twin's ground truth).
+      model_params: what the controller believes; ``params`` by default.
+      control_rate_hz: control rate, Hz.
+      bandwidth: feedback specification of the controller.
+    """
+    twin = GantryTwin(params)
+    controller = make_controller(controller_name, model_params or params,
+                                 1.0 / control_rate_hz, twin.force_limits, bandwidth)
+    reference = scenario.reference(control_rate_hz)
+    recording = simulate(twin, controller, reference, control_rate_hz=control_rate_hz)
+    metrics = compute_metrics(recording, scenario.settle_window)
+    return RunResult(scenario, controller, params, recording, metrics)
