@@ -7,6 +7,7 @@ Exit codes: 0 success, 2 bad input (one line on stderr, no traceback),
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
 import math
 import pathlib
@@ -14,7 +15,6 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from gantry_twin import __version__
 from gantry_twin.controllers import CONTROLLERS
 from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
 
@@ -164,7 +164,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def _parser() -> _Parser:
     parser = _Parser(prog="gantry-twin", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"gantry-twin {__version__}")
+    parser.add_argument("--version", action="version",
+                        version=f"gantry-twin {importlib.metadata.version('gantry-twin')}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(
