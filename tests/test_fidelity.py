@@ -66,10 +66,13 @@ def test_yaw_natural_frequency_matches_eq_28(params: GantryParameters, source: s
     assert measured == pytest.approx(yaw_natural_frequency(params, y), rel=2e-3)
 
 
+@pytest.mark.parametrize("source", ["built", "xml"])
 @pytest.mark.parametrize("velocity", [0.1, -0.4, 1.2])
 def test_constant_velocity_force_is_coulomb_plus_viscous(params: GantryParameters,
-                                                         velocity: float) -> None:
-    forces, velocities = steady_friction_forces(params, velocity)
+                                                         velocity: float, source: str,
+                                                         tmp_path: pathlib.Path) -> None:
+    model = _spec_from(source, params, tmp_path).compile()
+    forces, velocities = steady_friction_forces(params, velocity, model=model)
     expected = [
         coulomb_viscous_force(params.c_c1, params.c_g1, velocity),
         coulomb_viscous_force(params.c_c2, params.c_g2, velocity),
@@ -79,8 +82,11 @@ def test_constant_velocity_force_is_coulomb_plus_viscous(params: GantryParameter
     np.testing.assert_allclose(velocities, velocity, rtol=1e-4)
 
 
-def test_loop_stays_closed_during_a_20_m_s2_move(params: GantryParameters) -> None:
-    gap, angle = loop_closure_error(params, a_max=20.0)
+@pytest.mark.parametrize("source", ["built", "xml"])
+def test_loop_stays_closed_during_a_20_m_s2_move(params: GantryParameters, source: str,
+                                                 tmp_path: pathlib.Path) -> None:
+    model = _spec_from(source, params, tmp_path).compile()
+    gap, angle = loop_closure_error(params, a_max=20.0, model=model)
     assert gap < 1e-7  # 0.1 um
     # The weld's rotation: 1e-8 rad is 4 nm at the end of a 0.9 m cross-arm.
     assert angle < 1e-8
@@ -97,8 +103,11 @@ def test_standstill_friction_holds_below_the_coulomb_force(params: GantryParamet
     assert np.max(np.abs(named.qpos[["x1", "x2", "y"]])) < 1e-7
 
 
-def test_random_forces_raise_no_warning_and_autoreset_is_off(params: GantryParameters) -> None:
-    twin = GantryTwin(params)
+@pytest.mark.parametrize("source", ["built", "xml"])
+def test_random_forces_raise_no_warning_and_autoreset_is_off(params: GantryParameters,
+                                                             source: str,
+                                                             tmp_path: pathlib.Path) -> None:
+    twin = GantryTwin(params, model=_spec_from(source, params, tmp_path).compile())
     model, data = twin.model, twin.data
     assert model.opt.disableflags & int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
     twin.reset(0.0, 0.0, 0.0)

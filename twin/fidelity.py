@@ -98,15 +98,16 @@ def yaw_frequency(twin: GantryTwin, y: float, theta0: float = 1e-4,
     return 2.0 * math.pi / float(np.mean(np.diff(crossings)))
 
 
-def steady_friction_forces(params: GantryParameters, velocity: float,
-                           a_max: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
+def steady_friction_forces(params: GantryParameters, velocity: float, a_max: float = 20.0,
+                           model: mujoco.MjModel | None = None
+                           ) -> tuple[np.ndarray, np.ndarray]:
     """Mean (F1, F2, Fy) and velocities while X1, X2, Y cruise at ``velocity`` (m/s).
 
     The stage crosses the stroke diagonally under the independent PID; the
     window skips the first 0.15 s of cruise (integrator transient) and its
-    last 0.02 s.
+    last 0.02 s. ``model`` replaces the twin built from ``params``.
     """
-    twin = GantryTwin(params)
+    twin = GantryTwin(params, model=model)
     side = math.copysign(0.2, velocity)
     speed = abs(velocity)
     reference = point_to_point((-side, -side), (side, side), v_max=speed, a_max=a_max,
@@ -120,14 +121,16 @@ def steady_friction_forces(params: GantryParameters, velocity: float,
     return recording.force[window].mean(axis=0), recording.velocity[window].mean(axis=0)
 
 
-def loop_closure_error(params: GantryParameters, a_max: float = 20.0) -> tuple[float, float]:
+def loop_closure_error(params: GantryParameters, a_max: float = 20.0,
+                       model: mujoco.MjModel | None = None) -> tuple[float, float]:
     """Largest gap (m) and angle (rad) of the cut flexure joint during a p2p-sync move.
 
     Runs X1, X2 -0.2 -> +0.2 m at 2 m/s and ``a_max`` under the independent
     PID, then replays its forces step by step to measure the weld between
-    the cross-arm's end and the flexure-2 body.
+    the cross-arm's end and the flexure-2 body. ``model`` replaces the twin
+    built from ``params``.
     """
-    twin = GantryTwin(params)
+    twin = GantryTwin(params, model=model)
     reference = point_to_point((-0.2, 0.2), (0.2, 0.2), v_max=2.0, a_max=a_max,
                                jerk_time=0.0, dwell=0.05, rate_hz=1e4)
     recording = simulate(twin, IndependentPID(params, 1e-4, twin.force_limits), reference)
