@@ -9,6 +9,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from gantry_twin.models.validation import check_fields
+
 __all__ = ["PID", "PIDGains"]
 
 
@@ -27,10 +29,7 @@ class PIDGains:
     kd: float
 
     def __post_init__(self) -> None:
-        for key in ("kp", "ki", "kd"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"gain '{key}' must be finite and >= 0, got {value!r}")
+        check_fields(self, non_negative=("kp", "ki", "kd"), context="gain ")
 
     @classmethod
     def from_bandwidth(cls, inertia: float, crossover_hz: float, phase_margin_deg: float,

@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from gantry_twin.models.validation import check_fields
+
 __all__ = ["Reference", "TrapezoidalProfile", "point_to_point"]
 
 
@@ -34,14 +36,7 @@ class TrapezoidalProfile:
     jerk_time: float = 0.0
 
     def __post_init__(self) -> None:
-        for key in ("v_max", "a_max"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"'{key}' must be > 0, got {value!r}")
-        for key in ("distance", "jerk_time"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"'{key}' must be >= 0, got {value!r}")
+        check_fields(self, positive=("v_max", "a_max"), non_negative=("distance", "jerk_time"))
 
     @property
     def _phases(self) -> tuple[float, float, float]:

@@ -8,11 +8,12 @@ symbols; every value is in SI units.
 from __future__ import annotations
 
 import dataclasses
-import math
 import pathlib
 import tomllib
 from collections.abc import Mapping
 from typing import Any
+
+from .validation import FINITE, NON_NEGATIVE, POSITIVE, check_number
 
 __all__ = [
     "TABLE_I",
@@ -23,49 +24,31 @@ __all__ = [
 ]
 
 # Symbol -> (unit, description, rule). Order is Table I's.
-_POSITIVE = "positive"
-_NON_NEGATIVE = "non-negative"
-_FINITE = "finite"
 _FIELDS: dict[str, tuple[str, str, str]] = {
-    "m_b": ("kg", "mass of the moving cross-arm", _POSITIVE),
-    "m_h": ("kg", "mass of the payload (Y axis)", _POSITIVE),
-    "m_1": ("kg", "mass of actuator X1", _POSITIVE),
-    "m_2": ("kg", "mass of actuator X2", _POSITIVE),
-    "J_b": ("kg m^2", "yaw inertia of the cross-arm about its centre of mass", _POSITIVE),
-    "J_h": ("kg m^2", "yaw inertia of the payload about its centre of mass", _POSITIVE),
-    "c_g1": ("N/(m/s)", "viscous friction of actuator X1", _NON_NEGATIVE),
-    "c_g2": ("N/(m/s)", "viscous friction of actuator X2", _NON_NEGATIVE),
-    "c_y": ("N/(m/s)", "viscous friction of the payload (Y axis)", _NON_NEGATIVE),
-    "c_b1": ("N m/(rad/s)", "viscous friction of flexible joint 1", _NON_NEGATIVE),
-    "c_b2": ("N m/(rad/s)", "viscous friction of flexible joint 2", _NON_NEGATIVE),
-    "c_c1": ("N", "Coulomb friction of actuator X1", _NON_NEGATIVE),
-    "c_c2": ("N", "Coulomb friction of actuator X2", _NON_NEGATIVE),
-    "c_cy": ("N", "Coulomb friction of the payload (Y axis)", _NON_NEGATIVE),
-    "k_b1": ("N m/rad", "stiffness of flexible joint 1", _POSITIVE),
-    "k_b2": ("N m/rad", "stiffness of flexible joint 2", _POSITIVE),
-    "L_b": ("m", "length of the cross-arm (rail spacing)", _POSITIVE),
-    "L_h": ("m", "length of the payload along the cross-arm", _POSITIVE),
-    "d": ("m", "offset of the payload centre of mass from the cross-arm axis", _FINITE),
+    "m_b": ("kg", "mass of the moving cross-arm", POSITIVE),
+    "m_h": ("kg", "mass of the payload (Y axis)", POSITIVE),
+    "m_1": ("kg", "mass of actuator X1", POSITIVE),
+    "m_2": ("kg", "mass of actuator X2", POSITIVE),
+    "J_b": ("kg m^2", "yaw inertia of the cross-arm about its centre of mass", POSITIVE),
+    "J_h": ("kg m^2", "yaw inertia of the payload about its centre of mass", POSITIVE),
+    "c_g1": ("N/(m/s)", "viscous friction of actuator X1", NON_NEGATIVE),
+    "c_g2": ("N/(m/s)", "viscous friction of actuator X2", NON_NEGATIVE),
+    "c_y": ("N/(m/s)", "viscous friction of the payload (Y axis)", NON_NEGATIVE),
+    "c_b1": ("N m/(rad/s)", "viscous friction of flexible joint 1", NON_NEGATIVE),
+    "c_b2": ("N m/(rad/s)", "viscous friction of flexible joint 2", NON_NEGATIVE),
+    "c_c1": ("N", "Coulomb friction of actuator X1", NON_NEGATIVE),
+    "c_c2": ("N", "Coulomb friction of actuator X2", NON_NEGATIVE),
+    "c_cy": ("N", "Coulomb friction of the payload (Y axis)", NON_NEGATIVE),
+    "k_b1": ("N m/rad", "stiffness of flexible joint 1", POSITIVE),
+    "k_b2": ("N m/rad", "stiffness of flexible joint 2", POSITIVE),
+    "L_b": ("m", "length of the cross-arm (rail spacing)", POSITIVE),
+    "L_h": ("m", "length of the payload along the cross-arm", POSITIVE),
+    "d": ("m", "offset of the payload centre of mass from the cross-arm axis", FINITE),
 }
 
 
 class ParameterFileError(ValueError):
     """A parameter file cannot be read or holds an invalid value."""
-
-
-def _check(key: str, value: Any) -> float:
-    """Returns ``value`` as a float, or raises ``ValueError`` naming ``key``."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"parameter '{key}' must be a number, got {value!r}")
-    number = float(value)
-    rule = _FIELDS[key][2]
-    if not math.isfinite(number):
-        raise ValueError(f"parameter '{key}' must be finite, got {value!r}")
-    if rule == _POSITIVE and number <= 0.0:
-        raise ValueError(f"parameter '{key}' must be > 0, got {value!r}")
-    if rule == _NON_NEGATIVE and number < 0.0:
-        raise ValueError(f"parameter '{key}' must be >= 0, got {value!r}")
-    return number
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,7 +89,8 @@ class GantryParameters:
 
     def __post_init__(self) -> None:
         for key in _FIELDS:
-            object.__setattr__(self, key, _check(key, getattr(self, key)))
+            value = check_number(key, getattr(self, key), _FIELDS[key][2], "parameter ")
+            object.__setattr__(self, key, value)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> GantryParameters:

@@ -6,6 +6,7 @@ import dataclasses
 import math
 
 from gantry_twin.controllers.setpoint import Reference, point_to_point
+from gantry_twin.models.validation import check_fields
 
 __all__ = ["SCENARIOS", "STROKE_M", "PointToPoint", "get_scenario"]
 
@@ -44,14 +45,8 @@ class PointToPoint:
                 if not (math.isfinite(value) and abs(value) <= STROKE_M):
                     raise ValueError(f"scenario '{self.name}': '{key}' {axis} = {value!r} m "
                                      f"is outside the +-{STROKE_M} m stroke")
-        for key in ("v_max", "a_max", "settle_window"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"scenario '{self.name}': '{key}' must be > 0, got {value!r}")
-        for key in ("jerk_time", "dwell"):
-            value = getattr(self, key)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"scenario '{self.name}': '{key}' must be >= 0, got {value!r}")
+        check_fields(self, positive=("v_max", "a_max", "settle_window"),
+                     non_negative=("jerk_time", "dwell"), context=f"scenario '{self.name}': ")
 
     def reference(self, rate_hz: float) -> Reference:
         """Set-points of X1, X2, Y sampled at ``rate_hz``."""

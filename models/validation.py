@@ -1,0 +1,42 @@
+"""Checks of numeric inputs that name the offending key and value."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+__all__ = ["FINITE", "NON_NEGATIVE", "POSITIVE", "check_fields", "check_number"]
+
+POSITIVE = "positive"
+NON_NEGATIVE = "non-negative"
+FINITE = "finite"
+
+
+def check_number(key: str, value: Any, rule: str = FINITE, context: str = "") -> float:
+    """Returns ``value`` as a float, or raises ``ValueError`` naming ``key`` and the value.
+
+    Args:
+      key: name of the input, quoted in the message.
+      value: what was given; bools and non-numbers are refused.
+      rule: ``FINITE``, ``NON_NEGATIVE`` or ``POSITIVE``.
+      context: prefix of the message, for example "scenario 'x': ".
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ValueError(f"{context}'{key}' must be a number, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{context}'{key}' must be finite, got {value!r}")
+    if rule == POSITIVE and number <= 0.0:
+        raise ValueError(f"{context}'{key}' must be > 0, got {value!r}")
+    if rule == NON_NEGATIVE and number < 0.0:
+        raise ValueError(f"{context}'{key}' must be >= 0, got {value!r}")
+    return number
+
+
+def check_fields(owner: object, *, positive: Iterable[str] = (),
+                 non_negative: Iterable[str] = (), context: str = "") -> None:
+    """Checks attributes of ``owner`` (a dataclass in ``__post_init__``) by rule."""
+    for rule, keys in ((POSITIVE, positive), (NON_NEGATIVE, non_negative)):
+        for key in keys:
+            check_number(key, getattr(owner, key), rule, context)
