@@ -3,35 +3,53 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import partial
 
 from gantry_twin.models import GantryParameters
 
+from .ballbar import BallbarPath, ballbar
 from .base import Controller
-from .independent import DEFAULT_BANDWIDTH, Bandwidth, IndependentPID, axis_masses
+from .decoupled import Decoupled
+from .independent import DEFAULT_BANDWIDTH, Bandwidth, IndependentAxis, axis_masses, coulomb
 from .pid import PID, PIDGains
-from .setpoint import Reference, TrapezoidalProfile, point_to_point
+from .profiles import PiecewiseJerk, jerk_limited, s_curve_ramp, trapezoid
+from .setpoint import Reference, point_to_point
 
 __all__ = [
     "CONTROLLERS",
     "DEFAULT_BANDWIDTH",
     "PID",
+    "BallbarPath",
     "Bandwidth",
     "Controller",
-    "IndependentPID",
+    "Decoupled",
+    "IndependentAxis",
     "PIDGains",
+    "PiecewiseJerk",
     "Reference",
-    "TrapezoidalProfile",
     "axis_masses",
+    "ballbar",
+    "coulomb",
+    "jerk_limited",
     "make_controller",
     "point_to_point",
+    "s_curve_ramp",
+    "trapezoid",
 ]
 
-ControllerFactory = Callable[[GantryParameters, float, Sequence[float], Bandwidth], Controller]
+ControllerFactory = Callable[..., Controller]
 
 CONTROLLERS: dict[str, tuple[ControllerFactory, str]] = {
-    "independent-pid": (IndependentPID, "one PID per actuator, X1 and X2 on the same reference"),
+    "independent": (IndependentAxis,
+                    "industrial master/master: PID per actuator plus per-axis rigid-body "
+                    "and friction feedforward"),
+    "independent-pid": (partial(IndependentAxis, feedforward=False),
+                        "the same PID loops without feedforward"),
+    "decoupled": (Decoupled,
+                  "the paper's model-based decoupling: payload anticipation, modal "
+                  "feedforward and modal PID"),
 }
-"""Name -> (factory, one-line description)."""
+"""Name -> (factory(params, dt, force_limits, bandwidth), one-line description)."""
 
 
 def make_controller(name: str, params: GantryParameters, dt: float,

@@ -5,19 +5,27 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol
 
+from .pid import PIDGains
+
 __all__ = ["Controller"]
 
 
 class Controller(Protocol):
     """A feedback/feedforward law called once per control tick.
 
-    ``ref`` is [x1, x2, y, vx1, vx2, vy, ax1, ax2, ay] (m, m/s, m/s^2) at the
-    tick time t_k; ``meas`` is [x1, x2, y, vx1, vx2, vy] (m, m/s) from the
-    encoders at the same instant. The returned (F1, F2, Fy) in N is held
-    over [t_k, t_k+1).
+    ``ref`` is [x1, x2, y, vx1, vx2, vy, ax1, ax2, ay]: set-point positions
+    (m) and velocities (m/s) at the tick time t_k, and the mean set-point
+    accelerations (m/s^2) over the hold interval [t_k, t_k+1) (see
+    ``Reference.rows``); ``meas`` is [x1, x2, y, vx1, vx2, vy] (m, m/s) from
+    the encoders at t_k. The returned (F1, F2, Fy) in N is held over
+    [t_k, t_k+1).
     """
 
     name: str
+    loops: tuple[tuple[str, PIDGains], ...]
+    """(coordinate, gains) of each feedback loop."""
+    design: str
+    """The gain design rule, one line."""
 
     def reset(self) -> None:
         """Returns the internal state (integrators) to zero."""

@@ -11,7 +11,7 @@ import math
 
 from gantry_twin.models.validation import check_fields
 
-__all__ = ["PID", "PIDGains"]
+__all__ = ["NO_FEEDBACK", "PID", "PIDGains"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,14 +58,20 @@ class PIDGains:
         return cls(kp=kp, ki=kp * omega_c / integral_ratio, kd=kd)
 
 
+NO_FEEDBACK = PIDGains(kp=0.0, ki=0.0, kd=0.0)
+"""Gains of a loop that is switched off (feedforward alone)."""
+
+
 class PID:
     """One PID loop, called once per control period ``dt``.
 
     Anti-windup by conditional integration: the integrator holds while the
-    output is saturated in the direction the error pushes it.
+    output is saturated in the direction the error pushes it. Loops whose
+    outputs are mixed before saturation (modal control) use :meth:`propose`
+    and :meth:`commit` to decide after the mix.
     """
 
-    __slots__ = ("_dt", "_integral", "_kd", "_ki", "_kp", "_limit")
+    __slots__ = ("_dt", "_integral", "_kd", "_ki", "_kp", "_limit", "_pending")
 
     def __init__(self, gains: PIDGains, dt: float, force_limit: float = math.inf) -> None:
         if not (dt > 0.0 and force_limit > 0.0):
@@ -74,27 +80,36 @@ class PID:
         self._dt = dt
         self._limit = force_limit
         self._integral = 0.0
+        self._pending = 0.0
 
     def reset(self) -> None:
         """Clears the integrator."""
         self._integral = 0.0
+        self._pending = 0.0
+
+    def propose(self, error: float, error_rate: float) -> float:
+        """Unclamped output for this tick; the integrator moves only on :meth:`commit`."""
+        self._pending = self._integral + error * self._dt
+        return self._kp * error + self._ki * self._pending + self._kd * error_rate
+
+    def commit(self) -> None:
+        """Accepts the integration of the last :meth:`propose`."""
+        self._integral = self._pending
 
     def update(self, error: float, error_rate: float, feedforward: float = 0.0) -> float:
         """Returns the force for position error (m) and its rate (m/s), clamped.
 
         ``feedforward`` (N) is added before the clamp so saturation sees the total.
         """
-        integral = self._integral + error * self._dt
-        force = feedforward + self._kp * error + self._ki * integral + self._kd * error_rate
+        force = feedforward + self.propose(error, error_rate)
         limit = self._limit
         if force > limit:
-            force = limit
             if error < 0.0:
-                self._integral = integral
-        elif force < -limit:
-            force = -limit
+                self.commit()
+            return limit
+        if force < -limit:
             if error > 0.0:
-                self._integral = integral
-        else:
-            self._integral = integral
+                self.commit()
+            return -limit
+        self.commit()
         return force

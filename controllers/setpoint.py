@@ -1,100 +1,20 @@
-"""Point-to-point set-points: trapezoidal velocity, optionally with jerk time.
+"""Set-points of X1, X2 and Y at the control ticks: point-to-point moves.
 
-A jerk time T_j is the paper's third-order profile (jerk = a_max / T_j): it is
-the trapezoidal profile averaged over a sliding window of T_j. Such an average
-has a zero gain at 1/T_j, which is why a 26.5 ms jerk time cancels the 37.7 Hz
-base resonance. Sampling is exact (closed-form piecewise polynomials), so a
-reference sample k is the set-point at t_k = k / rate, no interpolation.
+A reference sample k is the set-point at t_k = k / rate, computed in closed
+form (no interpolation). X1 and X2 always share the reference X.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
-from gantry_twin.models.validation import check_fields
+from .profiles import jerk_limited, trapezoid
 
-__all__ = ["Reference", "TrapezoidalProfile", "point_to_point"]
-
-
-@dataclasses.dataclass(frozen=True)
-class TrapezoidalProfile:
-    """Rest-to-rest move over ``distance`` >= 0 with limits ``v_max``, ``a_max``.
-
-    Attributes:
-      distance: length of the move, m.
-      v_max: velocity limit, m/s.
-      a_max: acceleration limit, m/s^2.
-      jerk_time: time for the acceleration to ramp 0 -> a_max, s (0: trapezoid).
-    """
-
-    distance: float
-    v_max: float
-    a_max: float
-    jerk_time: float = 0.0
-
-    def __post_init__(self) -> None:
-        check_fields(self, positive=("v_max", "a_max"), non_negative=("distance", "jerk_time"))
-
-    @property
-    def _phases(self) -> tuple[float, float, float]:
-        """Acceleration time, cruise end time and total time of the trapezoid, s."""
-        t_acc = min(self.v_max / self.a_max, math.sqrt(self.distance / self.a_max))
-        v_peak = self.a_max * t_acc
-        t_cruise = (self.distance - v_peak * t_acc) / v_peak if v_peak > 0.0 else 0.0
-        return t_acc, t_acc + t_cruise, 2.0 * t_acc + t_cruise
-
-    @property
-    def duration(self) -> float:
-        """Time from the start of the move until it is at rest at the end, s."""
-        return self._phases[2] + self.jerk_time
-
-    def _trapezoid(self, t: np.ndarray, order: int) -> np.ndarray:
-        """Acceleration (order 0) ... integral of position (order 3) of the trapezoid."""
-        t_acc, t_dec, t_end = self._phases
-        starts = np.array([0.0, t_acc, t_dec, t_end])
-        accels = np.array([self.a_max, 0.0, -self.a_max, 0.0])
-        # State at each segment start: [a, v, p, P] with P the integral of p.
-        state = np.zeros((4, 4))
-        for i in range(1, 4):
-            tau = starts[i] - starts[i - 1]
-            a, v, p, big_p = accels[i - 1], *state[i - 1, 1:]
-            state[i] = [accels[i], v + a * tau,
-                        p + v * tau + a * tau**2 / 2.0,
-                        big_p + p * tau + v * tau**2 / 2.0 + a * tau**3 / 6.0]
-        state[0, 0] = accels[0]
-        # At rest at the end exactly, whatever the rounding of the phases.
-        state[3, 1:3] = 0.0, self.distance
-        index = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, 3)
-        tau = t - starts[index]
-        a, v, p, big_p = (state[index, j] for j in range(4))
-        before = t < 0.0
-        tau = np.where(before, 0.0, tau)
-        a = np.where(before, 0.0, a)
-        terms = (
-            a,
-            v + a * tau,
-            p + v * tau + a * tau**2 / 2.0,
-            big_p + p * tau + v * tau**2 / 2.0 + a * tau**3 / 6.0,
-        )
-        return terms[order]
-
-    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Position (m), velocity (m/s) and acceleration (m/s^2) at times ``t`` (s)."""
-        t = np.asarray(t, dtype=float)
-        if self.distance == 0.0:
-            zero = np.zeros_like(t)
-            return zero, zero.copy(), zero.copy()
-        if self.jerk_time == 0.0:
-            return self._trapezoid(t, 2), self._trapezoid(t, 1), self._trapezoid(t, 0)
-        shifted = t - self.jerk_time
-
-        def window(order: int) -> np.ndarray:
-            return (self._trapezoid(t, order) - self._trapezoid(shifted, order)) / self.jerk_time
-
-        return window(3), window(2), window(1)
+__all__ = ["Reference", "point_to_point"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,7 +23,8 @@ class Reference:
 
     Attributes:
       time: tick times, s, shape (N,).
-      position, velocity, acceleration: m, m/s, m/s^2, shape (N, 3), columns X1, X2, Y.
+      position, velocity, acceleration: the set-point at t_k, m, m/s, m/s^2,
+        shape (N, 3), columns X1, X2, Y.
       motion_start, motion_end: when the move starts and is at rest again, s.
     """
 
@@ -114,22 +35,68 @@ class Reference:
     motion_start: float
     motion_end: float
 
+    @property
+    def period(self) -> float:
+        """Control period, s."""
+        return float(self.time[1] - self.time[0])
+
+    def hold_acceleration(self) -> np.ndarray:
+        """Mean acceleration over each tick's hold interval [t_k, t_k+1), m/s^2, (N, 3).
+
+        This is the zero-order-hold equivalent: a force that gives it to a
+        pure mass over the interval lands exactly on v(t_k+1). The sampled
+        acceleration would lag by half a period, v dt/2 of position (100 um
+        at 2 m/s and 10 kHz).
+        """
+        held = np.zeros_like(self.velocity)
+        held[:-1] = np.diff(self.velocity, axis=0) / self.period
+        return held
+
     def rows(self) -> list[list[float]]:
         """Per tick: [x1, x2, y, vx1, vx2, vy, ax1, ax2, ay] as Python floats.
 
-        Built once before a run so the control callback indexes a list instead
-        of slicing arrays.
+        Positions and velocities are the set-point at t_k, accelerations the
+        hold-interval means (:meth:`hold_acceleration`). Built once before a
+        run so the control callback indexes a list instead of slicing arrays.
         """
-        return np.hstack([self.position, self.velocity, self.acceleration]).tolist()
+        return np.hstack([self.position, self.velocity, self.hold_acceleration()]).tolist()
+
+
+Sampler = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+def _profile(distance: float, v_max: float, a_max: float, jerk_time: float
+             ) -> tuple[Sampler, float]:
+    """Sampler of a rest-to-rest move over ``distance`` (at rest before 0) and its duration."""
+    if jerk_time == 0.0 or distance == 0.0:
+        profile = trapezoid(distance, v_max, a_max)
+
+        def sample_trapezoid(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            p, v, a = profile.sample(t)
+            done = t >= profile.duration  # exactly at rest, whatever the rounding
+            return np.where(done, distance, p), np.where(done, 0.0, v), np.where(done, 0.0, a)
+
+        return sample_trapezoid, profile.duration
+    trajectory = jerk_limited([distance], v_max, a_max, jerk_time)
+    duration = float(trajectory.duration)
+
+    def sample_ruckig(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        clipped = np.clip(t, 0.0, duration)
+        samples = np.array([[s[0] for s in trajectory.at_time(float(ti))] for ti in clipped])
+        return samples[:, 0], samples[:, 1], samples[:, 2]
+
+    return sample_ruckig, duration
 
 
 def point_to_point(start: tuple[float, float], end: tuple[float, float], *, v_max: float,
                    a_max: float, jerk_time: float, dwell: float, rate_hz: float,
                    lead_in: float = 0.01) -> Reference:
-    """Straight-line move of X (= X1 = X2) and Y, all axes time- and phase-synchronised.
+    """Straight-line move of X (= X1 = X2) and Y, time- and phase-synchronised.
 
-    The axis with the longest travel uses the limits; the others follow the same
-    normalised profile, so the tool point moves on a straight line.
+    The axis with the longest travel uses the limits; the others follow the
+    same normalised profile, so the tool point moves on a straight line. A
+    jerk time > 0 gives ruckig's time-optimal jerk-limited profile
+    (jerk = a_max / jerk_time); 0 gives the trapezoidal velocity profile.
 
     Args:
       start, end: (X, Y) at rest, m.
@@ -140,17 +107,16 @@ def point_to_point(start: tuple[float, float], end: tuple[float, float], *, v_ma
     """
     delta = np.array([end[0] - start[0], end[0] - start[0], end[1] - start[1]])
     longest = float(np.max(np.abs(delta)))
-    profile = TrapezoidalProfile(longest, v_max, a_max, jerk_time)
-    n = math.ceil((lead_in + profile.duration + dwell) * rate_hz) + 1
+    sample, duration = _profile(longest, v_max, a_max, jerk_time)
+    n = math.ceil((lead_in + duration + dwell) * rate_hz) + 1
     time = np.arange(n) / rate_hz
-    p, v, a = profile.sample(time - lead_in)
+    p, v, a = sample(time - lead_in)
     scale = delta / longest if longest > 0.0 else np.zeros(3)
-    origin = np.array([start[0], start[0], start[1]])
     return Reference(
         time=time,
-        position=origin + np.outer(p, scale),
+        position=np.array([start[0], start[0], start[1]]) + np.outer(p, scale),
         velocity=np.outer(v, scale),
         acceleration=np.outer(a, scale),
         motion_start=lead_in,
-        motion_end=lead_in + profile.duration,
+        motion_end=lead_in + duration,
     )

@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 import pathlib
-import tomllib
 from collections.abc import Mapping
 from typing import Any
 
-from .validation import FINITE, NON_NEGATIVE, POSITIVE, check_number
+from .validation import FINITE, NON_NEGATIVE, POSITIVE, check_number, read_toml
 
 __all__ = [
     "TABLE_I",
@@ -136,21 +135,6 @@ TABLE_I = GantryParameters()
 """Table I of the paper: the default machine."""
 
 
-def _read_toml(path: pathlib.Path) -> dict[str, Any]:
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except IsADirectoryError:
-        raise ParameterFileError(f"{path}: is a directory, expected a TOML file") from None
-    except OSError as error:
-        raise ParameterFileError(f"{path}: cannot read ({error.strerror})") from None
-    except UnicodeDecodeError:
-        raise ParameterFileError(f"{path}: not UTF-8 text") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ParameterFileError(f"{path}: invalid TOML ({error})") from None
-
-
 def load_parameters(path: str | pathlib.Path) -> GantryParameters:
     """Reads a parameter file: TOML, one ``symbol = value`` per Table I key.
 
@@ -159,7 +143,7 @@ def load_parameters(path: str | pathlib.Path) -> GantryParameters:
         missing, unknown or out of range; the message names file and key.
     """
     path = pathlib.Path(path)
-    values = _read_toml(path)
+    values = read_toml(path, ParameterFileError)
     try:
         return GantryParameters.from_mapping(values)
     except ValueError as error:

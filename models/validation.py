@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+import pathlib
+import tomllib
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["FINITE", "NON_NEGATIVE", "POSITIVE", "check_fields", "check_number"]
+__all__ = ["FINITE", "NON_NEGATIVE", "POSITIVE", "check_fields", "check_number", "read_toml"]
 
 POSITIVE = "positive"
 NON_NEGATIVE = "non-negative"
@@ -40,3 +42,19 @@ def check_fields(owner: object, *, positive: Iterable[str] = (),
     for rule, keys in ((POSITIVE, positive), (NON_NEGATIVE, non_negative)):
         for key in keys:
             check_number(key, getattr(owner, key), rule, context)
+
+
+def read_toml(path: pathlib.Path, error: type[ValueError] = ValueError) -> dict[str, Any]:
+    """Parses a TOML file; unreadable, non-UTF-8 or invalid files raise ``error`` naming it."""
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except IsADirectoryError:
+        raise error(f"{path}: is a directory, expected a TOML file") from None
+    except OSError as failure:
+        raise error(f"{path}: cannot read ({failure.strerror})") from None
+    except UnicodeDecodeError:
+        raise error(f"{path}: not UTF-8 text") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as failure:
+        raise error(f"{path}: invalid TOML ({failure})") from None

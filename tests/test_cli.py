@@ -46,7 +46,7 @@ def test_run_writes_the_json_schema(tmp_path: pathlib.Path, capsys: pytest.Captu
     payload = json.loads(out.read_text())
     assert set(payload) == {"scenario", "controller", "params", "metrics"}
     assert payload["scenario"] == "p2p-sync"
-    assert payload["controller"] == "independent-pid"
+    assert payload["controller"] == "independent"
     assert payload["params"] == params.as_dict()
     for key in REQUIRED_METRICS:
         assert payload["metrics"][key] > 0.0
@@ -123,9 +123,40 @@ def test_bench_reports_the_ratio(tmp_path: pathlib.Path) -> None:
     assert payload["ratio"] > 1.0 and payload["steps"] > 5000
 
 
-def test_demo_runs(capsys: pytest.CaptureFixture[str]) -> None:
+def test_demo_prints_the_claims_table(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["demo"]) == 0
-    assert "peak_sync_error_m" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "ballbar maximum radius error" in out and "more than 50 % lower" in out
+
+
+def test_compare_prints_gains_and_writes_the_schema(tmp_path: pathlib.Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "cmp.json"
+    assert main(["compare", "p2p-sync", "--json", str(out)]) == 0
+    payload = json.loads(out.read_text())
+    assert set(payload) == {"scenario", "controllers", "reduction"}
+    assert set(payload["controllers"]) == {"independent", "decoupled"}
+    ind, dec = payload["controllers"]["independent"], payload["controllers"]["decoupled"]
+    assert payload["reduction"]["peak_force_N"] == pytest.approx(
+        1.0 - dec["peak_force_N"] / ind["peak_force_N"])
+    text = capsys.readouterr().out
+    assert "decoupled eta2 loop: kp" in text and "rule: crossover 40 Hz" in text
+
+
+def test_compare_with_other_model_params_and_baseline(tmp_path: pathlib.Path) -> None:
+    believed = TABLE_I.replace(m_h=TABLE_I.m_h * 1.1, d=0.09)
+    save_parameters(believed, tmp_path / "model.toml")
+    out = tmp_path / "cmp.json"
+    assert main(["compare", "p2p-diagonal", "--model-params", str(tmp_path / "model.toml"),
+                 "--baseline", "independent-pid", "--json", str(out)]) == 0
+    assert set(json.loads(out.read_text())["controllers"]) == {"independent-pid", "decoupled"}
+
+
+def test_gains_lists_every_controller(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["gains"]) == 0
+    out = capsys.readouterr().out
+    for name in ("independent:", "independent-pid:", "decoupled:", "X1 loop", "eta1 loop"):
+        assert name in out
 
 
 def test_console_script_is_installed() -> None:

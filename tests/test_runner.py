@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from gantry_twin.controllers import IndependentPID, point_to_point
+from gantry_twin.controllers import IndependentAxis, point_to_point
 from gantry_twin.models import TABLE_I
 from gantry_twin.twin.machine import GantryTwin
 from gantry_twin.twin.runner import (
@@ -24,7 +24,7 @@ def _reference(rate_hz: float = 1e4, dwell: float = 0.02):
                           jerk_time=0.0, dwell=dwell, rate_hz=rate_hz)
 
 
-class _Counting(IndependentPID):
+class _Counting(IndependentAxis):
     """The PID that also counts its calls and remembers the ticks' times."""
 
     def __init__(self, *args, **kwargs) -> None:
@@ -36,7 +36,7 @@ class _Counting(IndependentPID):
         return super().update(ref, meas)
 
 
-class _Failing(IndependentPID):
+class _Failing(IndependentAxis):
     def __init__(self, *args, fail_at: int, error: BaseException, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.calls, self.fail_at, self.error = 0, fail_at, error
@@ -48,13 +48,13 @@ class _Failing(IndependentPID):
         return super().update(ref, meas)
 
 
-class _NaN(IndependentPID):
+class _NaN(IndependentAxis):
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         forces = super().update(ref, meas)
         return (float("nan"), *forces[1:]) if ref[0] > 0.0 else forces
 
 
-def _pid(twin: GantryTwin, cls=IndependentPID, rate_hz: float = 1e4, **kwargs):
+def _pid(twin: GantryTwin, cls=IndependentAxis, rate_hz: float = 1e4, **kwargs):
     return cls(twin.params, 1.0 / rate_hz, twin.force_limits, **kwargs)
 
 

@@ -31,10 +31,11 @@ def _bare_step_time(twin: GantryTwin, steps: int) -> float:
     return (time.perf_counter() - start) / steps
 
 
-def _closed_loop_step_time(twin: GantryTwin, rate_hz: float) -> tuple[float, int]:
+def _closed_loop_step_time(twin: GantryTwin, rate_hz: float, controller_name: str
+                           ) -> tuple[float, int]:
     """Seconds per mj_step of a p2p-sync run with controller and recording."""
     reference = get_scenario("p2p-sync").reference(rate_hz)
-    controller = make_controller("independent-pid", twin.params, 1.0 / rate_hz,
+    controller = make_controller(controller_name, twin.params, 1.0 / rate_hz,
                                  twin.force_limits)
     start = time.perf_counter()
     recording = simulate(twin, controller, reference, control_rate_hz=rate_hz)
@@ -43,13 +44,14 @@ def _closed_loop_step_time(twin: GantryTwin, rate_hz: float) -> tuple[float, int
     return elapsed / steps, steps
 
 
-def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ
-              ) -> dict[str, Any]:
+def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
+              controller: str = "independent") -> dict[str, Any]:
     """Best-of-``repeats`` per-step times, bare and closed loop, and their ratio."""
     if repeats < 1:
         raise ValueError(f"--repeats must be >= 1, got {repeats}")
     twin = GantryTwin()
-    closed, steps = min(_closed_loop_step_time(twin, control_rate_hz) for _ in range(repeats))
+    closed, steps = min(_closed_loop_step_time(twin, control_rate_hz, controller)
+                        for _ in range(repeats))
     bare = min(_bare_step_time(twin, steps) for _ in range(repeats))
     timestep = float(twin.model.opt.timestep)
     return {
@@ -57,6 +59,7 @@ def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ
         "closed_loop_step_us": closed * 1e6,
         "ratio": closed / bare,
         "realtime_factor": timestep / closed,
+        "controller": controller,
         "steps": steps,
         "repeats": repeats,
         "control_rate_hz": control_rate_hz,

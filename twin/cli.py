@@ -18,6 +18,7 @@ from typing import Any, NoReturn
 from gantry_twin.controllers import CONTROLLERS
 from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
 
+from . import report
 from .runner import DEFAULT_CONTROL_RATE_HZ
 from .scenarios import SCENARIOS, get_scenario
 
@@ -59,18 +60,16 @@ def _write_json(path: str, payload: dict[str, Any]) -> None:
         raise InputError(f"cannot write {path}: {error.strerror}") from None
 
 
-def _print_table(rows: Sequence[tuple[str, str]]) -> None:
-    width = max(len(name) for name, _ in rows)
-    for name, value in rows:
-        print(f"  {name:<{width}}  {value}")
-
-
-def _format(value: Any) -> str:
-    if isinstance(value, bool) or value is None:
-        return {True: "yes", False: "no", None: "never (did not settle)"}[value]
-    if isinstance(value, float):
-        return f"{value:.6g}"
-    return str(value)
+def _faulted(runs: Sequence[Any]) -> int:
+    """Prints one line per faulted run; the exit code."""
+    code = 0
+    for run in runs:
+        fault = run.recording.fault
+        if fault is not None:
+            print(f"gantry-twin: {run.controller.name} faulted at t = {fault.time:.4f} s: "
+                  f"{fault.reason}", file=sys.stderr)
+            code = EXIT_FAULT
+    return code
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
@@ -79,35 +78,71 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
-def _report_run(result: Any, json_path: str | None) -> int:
-    print(f"scenario {result.scenario.name}, controller {result.controller.name}")
-    for axis, gains in zip(("X1", "X2", "Y"), result.controller.gains, strict=True):
-        print(f"  {axis} gains: kp {gains.kp:.4g} N/m, ki {gains.ki:.4g} N/(m s), "
-              f"kd {gains.kd:.4g} N/(m/s)")
-    _print_table([(key, _format(value)) for key, value in result.metrics.items()])
-    if json_path is not None:
-        _write_json(json_path, result.as_json())
-    fault = result.recording.fault
-    if fault is not None:
-        print(f"gantry-twin: fault at t = {fault.time:.4f} s: {fault.reason}", file=sys.stderr)
-        return EXIT_FAULT
-    return 0
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
     from .session import run_scenario
 
-    scenario = get_scenario(args.scenario)
-    result = run_scenario(scenario, args.controller, params=_params(args.params),
+    result = run_scenario(get_scenario(args.scenario), args.controller,
+                          params=_params(args.params), model_params=_model(args),
                           control_rate_hz=args.control_rate)
-    return _report_run(result, args.json)
+    print(f"scenario {result.scenario.name}, controller {result.controller.name}")
+    report.print_gains(result.controller)
+    report.print_table([(key, report.format_value(value))
+                        for key, value in result.metrics.items()])
+    if args.json is not None:
+        _write_json(args.json, result.as_json())
+    return _faulted([result])
+
+
+def _model(args: argparse.Namespace) -> GantryParameters | None:
+    return None if args.model_params is None else load_parameters(args.model_params)
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import compare
+
+    comparison = compare(get_scenario(args.scenario), params=_params(args.params),
+                         model_params=_model(args), baseline=args.baseline,
+                         control_rate_hz=args.control_rate)
+    print(f"scenario {comparison.scenario.name}: {comparison.scenario.description}")
+    for run in (comparison.baseline, comparison.candidate):
+        report.print_gains(run.controller)
+    report.print_comparison(comparison)
+    if args.json is not None:
+        _write_json(args.json, comparison.as_json())
+    return _faulted([comparison.baseline, comparison.candidate])
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from .paper import claims_table, run_experiments
+
+    runs = run_experiments(_params(args.params), _model(args))
+    rows = claims_table(runs)
+    report.print_claims(rows)
+    if args.json is not None:
+        _write_json(args.json, {"claims": rows})
+    return _faulted([run for by_controller in runs.values() for run in by_controller.values()])
+
+
+def _cmd_gains(args: argparse.Namespace) -> int:
+    from gantry_twin.controllers import make_controller
+
+    params = _params(args.params)
+    dt = 1.0 / args.control_rate
+    for name in CONTROLLERS:
+        controller = make_controller(name, params, dt, (math.inf,) * 3)
+        print(f"{name}:")
+        report.print_gains(controller)
+    return 0
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from .session import run_scenario
+    from .paper import claims_table, run_experiments
 
-    print("gantry-twin demo: the paper's Fig. 5 move on the Table I twin")
-    return _report_run(run_scenario(get_scenario("p2p-sync")), None)
+    print("gantry-twin demo: the paper's three experiments on the Table I twin, "
+          "decoupling against independent-axis control")
+    runs = run_experiments()
+    report.print_claims(claims_table(runs))
+    return _faulted([run for by_controller in runs.values() for run in by_controller.values()])
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
@@ -124,81 +159,93 @@ def _cmd_model(args: argparse.Namespace) -> int:
 def _cmd_verify(args: argparse.Namespace) -> int:
     from .fidelity import fidelity_report
 
-    report = fidelity_report(_params(args.params))
-    print("twin against the analytic model (friction off for M and ω2; Y held for ω2)")
-    rows = [("mass matrix, max |ΔM_ij|/sqrt(M_ii M_jj)",
-             f"{report['mass_matrix_max_rel_error']:.2e} (bound 1e-3)")]
-    for entry in report["yaw_frequency"]:
-        error = entry["twin_rad_s"] / entry["eq28_rad_s"] - 1.0
-        rows.append((f"ω2 at Y = {entry['y_m']:+.1f} m",
-                     f"{entry['twin_rad_s']:.4f} rad/s, eq. (28) {entry['eq28_rad_s']:.4f}, "
-                     f"{error:+.2e}"))
-    for entry in report["friction"]:
-        twin = ", ".join(f"{f:.3f}" for f in entry["twin_N"])
-        law = ", ".join(f"{f:.3f}" for f in entry["law_N"])
-        rows.append((f"F1, F2, Fy at {entry['velocity_m_s']:+.1f} m/s", f"{twin} N (law {law})"))
-    rows.append(("loop closure gap, 20 m/s^2 move", f"{report['loop_closure_gap_m']:.2e} m"))
-    rows.append(("loop closure angle", f"{report['loop_closure_angle_rad']:.2e} rad"))
-    _print_table(rows)
+    result = fidelity_report(_params(args.params))
+    report.print_fidelity(result)
     if args.json is not None:
-        _write_json(args.json, report)
+        _write_json(args.json, result)
     return 0
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import run_bench
 
-    result = run_bench(repeats=args.repeats, control_rate_hz=args.control_rate)
-    _print_table([
-        ("bare mj_step", f"{result['bare_step_us']:.2f} us/step"),
-        ("closed loop + recording", f"{result['closed_loop_step_us']:.2f} us/step"),
-        ("ratio", f"{result['ratio']:.2f}x"),
-        ("real-time factor", f"{result['realtime_factor']:.1f}x"),
-        ("steps per measurement", str(result["steps"])),
-        ("integrator, timestep", f"{result['integrator']}, {result['timestep_s']:g} s"),
-    ])
+    result = run_bench(repeats=args.repeats, control_rate_hz=args.control_rate,
+                       controller=args.controller)
+    report.print_bench(result)
     if args.json is not None:
         _write_json(args.json, result)
     return 0
 
 
+def _add_machine_options(parser: argparse.ArgumentParser, model: bool = False) -> None:
+    parser.add_argument("--params", metavar="FILE.toml",
+                        help="machine parameters (default: Table I)")
+    if model:
+        parser.add_argument("--model-params", metavar="FILE.toml",
+                            help="parameters the controllers believe (default: the machine's)")
+
+
+def _add_run_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", help="a built-in scenario (see 'gantry-twin scenarios') "
+                                         "or a scenario .toml file")
+    _add_machine_options(parser, model=True)
+    parser.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
+    _add_rate(parser)
+
+
+def _add_rate(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--control-rate", type=_positive_float, default=DEFAULT_CONTROL_RATE_HZ,
+                        metavar="HZ", help="control rate (default 10000)")
+
+
 def _parser() -> _Parser:
     parser = _Parser(prog="gantry-twin", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version",
-                        version=f"gantry-twin {importlib.metadata.version('gantry-twin')}")
+    version = importlib.metadata.version("gantry-twin")
+    parser.add_argument("--version", action="version", version=f"gantry-twin {version}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
     sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(
         func=_cmd_scenarios)
 
     run = sub.add_parser("run", help="run a scenario headless and print its metrics")
-    run.add_argument("scenario", help="a built-in scenario (see 'gantry-twin scenarios')")
-    run.add_argument("--controller", default="independent-pid", choices=sorted(CONTROLLERS))
-    run.add_argument("--params", metavar="FILE.toml", help="machine parameters (Table I)")
-    run.add_argument("--json", metavar="OUT.json", help="write the metrics as JSON")
-    run.add_argument("--control-rate", type=_positive_float, default=DEFAULT_CONTROL_RATE_HZ,
-                     metavar="HZ", help="control rate (default 10000)")
+    _add_run_options(run)
+    run.add_argument("--controller", default="independent", choices=sorted(CONTROLLERS))
     run.set_defaults(func=_cmd_run)
 
+    compare = sub.add_parser("compare", help="decoupled against a baseline on one scenario")
+    _add_run_options(compare)
+    compare.add_argument("--baseline", default="independent",
+                         choices=sorted(set(CONTROLLERS) - {"decoupled"}))
+    compare.set_defaults(func=_cmd_compare)
+
+    paper = sub.add_parser("paper", help="the paper's claims measured on the twin")
+    _add_machine_options(paper, model=True)
+    paper.add_argument("--json", metavar="OUT.json", help="write the claims table as JSON")
+    paper.set_defaults(func=_cmd_paper)
+
+    gains = sub.add_parser("gains", help="every controller's gains and their design rule")
+    _add_machine_options(gains)
+    _add_rate(gains)
+    gains.set_defaults(func=_cmd_gains)
+
     model = sub.add_parser("model", help="write the twin as a standalone MJCF file")
-    model.add_argument("--params", metavar="FILE.toml", help="machine parameters (Table I)")
+    _add_machine_options(model)
     model.add_argument("--xml", metavar="OUT.xml", required=True, help="file to write")
     model.set_defaults(func=_cmd_model)
 
-    sub.add_parser("demo", help="the main job on the built-in twin").set_defaults(
-        func=_cmd_demo)
-
     verify = sub.add_parser("verify", help="measure the twin against the analytic model")
-    verify.add_argument("--params", metavar="FILE.toml", help="machine parameters (Table I)")
+    _add_machine_options(verify)
     verify.add_argument("--json", metavar="OUT.json", help="write the measurements as JSON")
     verify.set_defaults(func=_cmd_verify)
 
     bench = sub.add_parser("bench", help="closed-loop cost against bare mj_step")
     bench.add_argument("--json", metavar="OUT.json", help="write the figures as JSON")
     bench.add_argument("--repeats", type=int, default=5, help="best of N (default 5)")
-    bench.add_argument("--control-rate", type=_positive_float, default=DEFAULT_CONTROL_RATE_HZ,
-                       metavar="HZ", help="control rate (default 10000)")
+    bench.add_argument("--controller", default="independent", choices=sorted(CONTROLLERS))
+    _add_rate(bench)
     bench.set_defaults(func=_cmd_bench)
+
+    sub.add_parser("demo", help="the main job on the built-in twin").set_defaults(
+        func=_cmd_demo)
     return parser
 
 

@@ -13,7 +13,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from gantry_twin.controllers import IndependentPID, point_to_point
+from gantry_twin.controllers import IndependentAxis, point_to_point
 from gantry_twin.models import (
     GantryParameters,
     coulomb_viscous_force,
@@ -42,6 +42,11 @@ PAYLOAD_POSITIONS = (-0.2, 0.0, 0.2)
 def _disable(model: mujoco.MjModel, *flags: mujoco.mjtDisableBit) -> None:
     for flag in flags:
         model.opt.disableflags |= int(flag)
+
+
+def _pid(params: GantryParameters, twin: GantryTwin) -> IndependentAxis:
+    """PID loops alone: the force they settle on is what the axis needs."""
+    return IndependentAxis(params, 1e-4, twin.force_limits, feedforward=False)
 
 
 def measured_mass_matrix(twin: GantryTwin, y: float) -> np.ndarray:
@@ -112,7 +117,7 @@ def steady_friction_forces(params: GantryParameters, velocity: float, a_max: flo
     speed = abs(velocity)
     reference = point_to_point((-side, -side), (side, side), v_max=speed, a_max=a_max,
                                jerk_time=0.0, dwell=0.0, rate_hz=1e4)
-    recording = simulate(twin, IndependentPID(params, 1e-4, twin.force_limits), reference)
+    recording = simulate(twin, _pid(params, twin), reference)
     cruise_start = reference.motion_start + speed / a_max + 0.15
     cruise_end = reference.motion_end - speed / a_max - 0.02
     window = (recording.time > cruise_start) & (recording.time < cruise_end)
@@ -133,7 +138,7 @@ def loop_closure_error(params: GantryParameters, a_max: float = 20.0,
     twin = GantryTwin(params, model=model)
     reference = point_to_point((-0.2, 0.2), (0.2, 0.2), v_max=2.0, a_max=a_max,
                                jerk_time=0.0, dwell=0.05, rate_hz=1e4)
-    recording = simulate(twin, IndependentPID(params, 1e-4, twin.force_limits), reference)
+    recording = simulate(twin, _pid(params, twin), reference)
     twin.reset(*reference.position[0])
     model, data, named = twin.model, twin.data, twin.physics.named.data
     tip = np.array([0.0, twin.rail_spacing / 2.0, 0.0])  # flexure 2 in the cross-arm frame

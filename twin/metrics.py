@@ -8,7 +8,7 @@ import numpy as np
 
 from .runner import Recording
 
-__all__ = ["compute_metrics", "settling_time"]
+__all__ = ["circle_metrics", "compute_metrics", "settling_time", "tool_point"]
 
 
 def settling_time(recording: Recording, window: float) -> float | None:
@@ -28,6 +28,39 @@ def settling_time(recording: Recording, window: float) -> float | None:
     if last == recording.ticks - 1:
         return None
     return float(recording.time[last + 1] - recording.reference.motion_end)
+
+
+def tool_point(position: np.ndarray, rail_spacing: float) -> np.ndarray:
+    """Tool point (X, Y) in the world from encoders X1, X2, Y, m, shape (n, 2).
+
+    The cross-arm centre is at X = (X1 + X2)/2 with yaw Θ = asin((X1 - X2)/L_b)
+    (eq. 1); the payload sits Y along the yawed arm: (X - Y sin Θ, Y cos Θ).
+    At Θ = 100 µrad and Y = 0.1 m the yaw alone moves the tool by 10 µm.
+    """
+    x = 0.5 * (position[:, 0] + position[:, 1])
+    theta = np.arcsin((position[:, 0] - position[:, 1]) / rail_spacing)
+    y = position[:, 2]
+    return np.column_stack([x - y * np.sin(theta), y * np.cos(theta)])
+
+
+def circle_metrics(recording: Recording, center: tuple[float, float], radius: float,
+                   rail_spacing: float) -> dict[str, float]:
+    """Radius errors of the tool point during the motion, as a ballbar measures them.
+
+    Returns:
+      ``max_radius_error_m`` (max |r - R|), ``mean_radius_error_m`` (mean |r - R|)
+      and ``circular_deviation_m`` (max r - min r), r the distance to ``center``.
+    """
+    ref = recording.reference
+    moving = (recording.time >= ref.motion_start) & (recording.time <= ref.motion_end)
+    tool = tool_point(recording.position[moving], rail_spacing)
+    r = np.hypot(tool[:, 0] - center[0], tool[:, 1] - center[1])
+    error = np.abs(r - radius)
+    return {
+        "max_radius_error_m": float(error.max()),
+        "mean_radius_error_m": float(error.mean()),
+        "circular_deviation_m": float(r.max() - r.min()),
+    }
 
 
 def compute_metrics(recording: Recording, settle_window: float) -> dict[str, Any]:

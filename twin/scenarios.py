@@ -1,17 +1,31 @@
-"""Built-in scenarios: the paper's experiments as set-point programs."""
+"""Scenarios: the paper's experiments as set-point programs, built in or from TOML."""
 
 from __future__ import annotations
 
 import dataclasses
-import math
+import pathlib
+from typing import Any
 
-from gantry_twin.controllers.setpoint import Reference, point_to_point
-from gantry_twin.models.validation import check_fields
+from gantry_twin.controllers import BallbarPath, Reference, ballbar, point_to_point
+from gantry_twin.models.validation import check_fields, check_number, read_toml
 
-__all__ = ["SCENARIOS", "STROKE_M", "PointToPoint", "get_scenario"]
+__all__ = ["SCENARIOS", "STROKE_M", "Ballbar", "PointToPoint", "Scenario", "get_scenario",
+           "load_scenario"]
 
 STROKE_M = 0.2
 """Half stroke of X1, X2 and Y: positions stay within +-0.2 m (section 2.4)."""
+
+
+def _check_point(context: str, key: str, point: Any, margin: float = 0.0) -> tuple[float, float]:
+    """A (X, Y) pair within the stroke, ``margin`` (m) inside its ends."""
+    if not isinstance(point, list | tuple) or len(point) != 2:
+        raise ValueError(f"{context}'{key}' must be [X, Y] in m, got {point!r}")
+    values = tuple(check_number(f"{key}", v, context=context) for v in point)
+    for axis, value in zip("XY", values, strict=True):
+        if abs(value) + margin > STROKE_M:
+            where = f"{axis} = {value!r} m" + (f" with radius {margin!r} m" if margin else " m")
+            raise ValueError(f"{context}'{key}' {where} leaves the +-{STROKE_M} m stroke")
+    return values[0], values[1]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -21,11 +35,10 @@ class PointToPoint:
     X is the common reference of X1 and X2. Limits apply to the longest axis.
 
     Attributes:
-      name: scenario name.
-      description: one line for ``gantry-twin scenarios``.
+      name: scenario name. description: one line for ``gantry-twin scenarios``.
       start, end: (X, Y) at rest, m.
       v_max: m/s. a_max: m/s^2. jerk_time: s (0: trapezoidal velocity).
-      settle_window: half-width of the band an axis must stay in to count as settled, m.
+      settle_window: half-width of the band every axis must stay in to count as settled, m.
       dwell: time at rest after the move, s.
     """
 
@@ -38,15 +51,14 @@ class PointToPoint:
     jerk_time: float
     settle_window: float
     dwell: float
+    kind = "point_to_point"
 
     def __post_init__(self) -> None:
+        context = f"scenario '{self.name}': "
         for key in ("start", "end"):
-            for axis, value in zip("XY", getattr(self, key), strict=True):
-                if not (math.isfinite(value) and abs(value) <= STROKE_M):
-                    raise ValueError(f"scenario '{self.name}': '{key}' {axis} = {value!r} m "
-                                     f"is outside the +-{STROKE_M} m stroke")
+            object.__setattr__(self, key, _check_point(context, key, getattr(self, key)))
         check_fields(self, positive=("v_max", "a_max", "settle_window"),
-                     non_negative=("jerk_time", "dwell"), context=f"scenario '{self.name}': ")
+                     non_negative=("jerk_time", "dwell"), context=context)
 
     def reference(self, rate_hz: float) -> Reference:
         """Set-points of X1, X2, Y sampled at ``rate_hz``."""
@@ -54,7 +66,54 @@ class PointToPoint:
                               jerk_time=self.jerk_time, dwell=self.dwell, rate_hz=rate_hz)
 
 
-SCENARIOS: dict[str, PointToPoint] = {
+@dataclasses.dataclass(frozen=True)
+class Ballbar:
+    """Clockwise circles of the tool point (Fig. 7).
+
+    Attributes:
+      name, description: as for :class:`PointToPoint`.
+      center: (X, Y) of the circle, m. radius: m.
+      v_max: path speed of the constant-speed laps, m/s.
+      a_max: limit on the tool point's acceleration, m/s^2.
+      laps: circles, the first accelerating and the last decelerating.
+      settle_window: m. dwell: s after the last lap.
+    """
+
+    name: str
+    description: str
+    center: tuple[float, float]
+    radius: float
+    v_max: float
+    a_max: float
+    settle_window: float
+    dwell: float
+    laps: int = 3
+    kind = "ballbar"
+
+    def __post_init__(self) -> None:
+        context = f"scenario '{self.name}': "
+        check_fields(self, positive=("radius", "v_max", "a_max", "settle_window"),
+                     non_negative=("dwell",), context=context)
+        center = _check_point(context, "center", self.center, margin=self.radius)
+        object.__setattr__(self, "center", center)
+        try:
+            BallbarPath(center, self.radius, self.v_max, self.laps).check_acceleration(self.a_max)
+        except ValueError as error:
+            raise ValueError(f"{context}{error}") from None
+
+    @property
+    def path(self) -> BallbarPath:
+        """The circles."""
+        return BallbarPath(self.center, self.radius, self.v_max, self.laps)
+
+    def reference(self, rate_hz: float) -> Reference:
+        """Set-points of X1, X2, Y sampled at ``rate_hz``."""
+        return ballbar(self.path, a_max=self.a_max, dwell=self.dwell, rate_hz=rate_hz)
+
+
+Scenario = PointToPoint | Ballbar
+
+SCENARIOS: dict[str, Scenario] = {
     scenario.name: scenario
     for scenario in (
         PointToPoint(
@@ -67,17 +126,62 @@ SCENARIOS: dict[str, PointToPoint] = {
         PointToPoint(
             name="p2p-diagonal",
             description="Fig. 3/6: X1, X2 and Y together -0.2 -> +0.2 m at 2 m/s, 20 m/s^2, "
-                        "no jerk time (payload crosses the cross-arm)",
+                        "no jerk time (the payload crosses the cross-arm)",
             start=(-0.2, -0.2), end=(0.2, 0.2), v_max=2.0, a_max=20.0, jerk_time=0.0,
             settle_window=1e-6, dwell=0.3,
+        ),
+        Ballbar(
+            name="ballbar",
+            description="Fig. 7: three clockwise 100 mm circles, accelerating, at 1.3 m/s, "
+                        "decelerating (peak axis acceleration 16.9 m/s^2)",
+            center=(0.0, 0.0), radius=0.1, v_max=1.3, a_max=20.0, settle_window=1e-6,
+            dwell=0.3, laps=3,
         ),
     )
 }
 
+_KEYS = {
+    "point_to_point": (PointToPoint, ("name", "kind", "start", "end", "v_max", "a_max",
+                                      "jerk_time", "settle_window", "dwell"), ("description",)),
+    "ballbar": (Ballbar, ("name", "kind", "center", "radius", "v_max", "a_max",
+                          "settle_window", "dwell"), ("description", "laps")),
+}
 
-def get_scenario(name: str) -> PointToPoint:
-    """The built-in scenario ``name``; ``ValueError`` listing the names otherwise."""
+
+def _from_mapping(values: dict[str, Any]) -> Scenario:
+    kind = values.get("kind")
+    if kind not in _KEYS:
+        raise ValueError(f"key 'kind' must be one of {', '.join(map(repr, _KEYS))}, got {kind!r}")
+    cls, required, optional = _KEYS[kind]
+    unknown = sorted(set(values) - set(required) - set(optional))
+    if unknown:
+        raise ValueError(f"unknown key '{unknown[0]}' for kind '{kind}'")
+    missing = [key for key in required if key not in values]
+    if missing:
+        raise ValueError(f"missing key '{missing[0]}'")
+    if not isinstance(values["name"], str) or not values["name"]:
+        raise ValueError(f"key 'name' must be a non-empty string, got {values['name']!r}")
+    fields = {key: value for key, value in values.items() if key != "kind"}
+    fields.setdefault("description", f"from a scenario file ({kind})")
+    return cls(**fields)
+
+
+def load_scenario(path: str | pathlib.Path) -> Scenario:
+    """Reads a scenario TOML file; ``ValueError`` naming the file and key otherwise."""
+    path = pathlib.Path(path)
+    values = read_toml(path)
     try:
-        return SCENARIOS[name]
-    except KeyError:
-        raise ValueError(f"unknown scenario '{name}' (built in: {', '.join(SCENARIOS)})") from None
+        return _from_mapping(values)
+    except (ValueError, TypeError) as error:
+        raise ValueError(f"{path}: {error}") from None
+
+
+def get_scenario(name_or_path: str) -> Scenario:
+    """A built-in scenario by name, or a scenario file by path."""
+    if name_or_path in SCENARIOS:
+        return SCENARIOS[name_or_path]
+    if name_or_path.endswith(".toml") or pathlib.Path(name_or_path).exists():
+        return load_scenario(name_or_path)
+    raise ValueError(f"unknown scenario '{name_or_path}' (built in: {', '.join(SCENARIOS)}; "
+                     "or a .toml scenario file)")
+

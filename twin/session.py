@@ -9,9 +9,9 @@ from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller, ma
 from gantry_twin.models import TABLE_I, GantryParameters
 
 from .machine import GantryTwin
-from .metrics import compute_metrics
+from .metrics import circle_metrics, compute_metrics
 from .runner import DEFAULT_CONTROL_RATE_HZ, Recording, simulate
-from .scenarios import PointToPoint
+from .scenarios import Scenario
 
 __all__ = ["RunResult", "run_scenario"]
 
@@ -28,7 +28,7 @@ class RunResult:
       metrics: :func:`twin.metrics.compute_metrics` of the recording.
     """
 
-    scenario: PointToPoint
+    scenario: Scenario
     controller: Controller
     params: GantryParameters
     recording: Recording
@@ -47,7 +47,7 @@ class RunResult:
         return out
 
 
-def run_scenario(scenario: PointToPoint, controller_name: str = "independent-pid", *,
+def run_scenario(scenario: Scenario, controller_name: str = "independent", *,
                  params: GantryParameters = TABLE_I,
                  model_params: GantryParameters | None = None,
                  control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
@@ -68,4 +68,7 @@ def run_scenario(scenario: PointToPoint, controller_name: str = "independent-pid
     reference = scenario.reference(control_rate_hz)
     recording = simulate(twin, controller, reference, control_rate_hz=control_rate_hz)
     metrics = compute_metrics(recording, scenario.settle_window)
+    if scenario.kind == "ballbar" and recording.ticks:
+        metrics.update(circle_metrics(recording, scenario.center, scenario.radius,
+                                      twin.rail_spacing))
     return RunResult(scenario, controller, params, recording, metrics)

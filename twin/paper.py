@@ -1,0 +1,89 @@
+"""The paper's claims (section 4), measured on the twin by running its three experiments."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth
+from gantry_twin.models import TABLE_I, GantryParameters
+
+from .compare import reduction
+from .scenarios import SCENARIOS
+from .session import RunResult, run_scenario
+
+__all__ = ["CLAIMS", "Claim", "claims_table", "run_experiments"]
+
+CONTROLLERS = ("independent", "independent-pid", "decoupled")
+
+
+@dataclasses.dataclass(frozen=True)
+class Claim:
+    """One claim: decoupling lowers ``metric`` on ``scenario`` by ``target`` or more.
+
+    Attributes:
+      label: what the paper says is better. paper: the paper's words.
+      scenario: built-in scenario name. metric: metric key.
+      target: smallest relative reduction that confirms the claim (0: "lower").
+    """
+
+    label: str
+    paper: str
+    scenario: str
+    metric: str
+    target: float
+
+
+CLAIMS = (
+    Claim("position error during acceleration, Fig. 5", "more than 50 % lower", "p2p-sync",
+          "peak_tracking_error_m", 0.50),
+    Claim("position error during acceleration, Fig. 6", "more than 50 % lower",
+          "p2p-diagonal", "peak_tracking_error_m", 0.50),
+    Claim("synchronisation error X1 - X2, Fig. 5", "improved", "p2p-sync",
+          "peak_sync_error_m", 0.0),
+    Claim("synchronisation error X1 - X2, Fig. 6", "improved", "p2p-diagonal",
+          "peak_sync_error_m", 0.0),
+    Claim("settling time to +-1 um, Fig. 5", "about 10 % shorter", "p2p-sync",
+          "settling_time_s", 0.10),
+    Claim("peak X1/X2 force, Fig. 5", "about 12 % lower", "p2p-sync", "peak_force_N", 0.12),
+    Claim("peak X1/X2 force, Fig. 6", "about 12 % lower", "p2p-diagonal", "peak_force_N", 0.12),
+    Claim("ballbar maximum radius error, Fig. 7", "33 % lower", "ballbar",
+          "max_radius_error_m", 0.33),
+    Claim("ballbar mean radius error, Fig. 7", "lower", "ballbar", "mean_radius_error_m", 0.0),
+)
+
+
+def run_experiments(params: GantryParameters = TABLE_I,
+                    model_params: GantryParameters | None = None,
+                    bandwidth: Bandwidth = DEFAULT_BANDWIDTH) -> dict[str, dict[str, RunResult]]:
+    """Every scenario the claims use, with every controller: {scenario: {controller: run}}."""
+    names = dict.fromkeys(claim.scenario for claim in CLAIMS)
+    return {name: {controller: run_scenario(SCENARIOS[name], controller, params=params,
+                                            model_params=model_params, bandwidth=bandwidth)
+                   for controller in CONTROLLERS}
+            for name in names}
+
+
+def claims_table(runs: dict[str, dict[str, RunResult]]) -> list[dict[str, Any]]:
+    """Per claim: the metric for each controller and the reductions against both baselines.
+
+    ``holds`` is True when the reduction against ``independent`` (the
+    industrial baseline with feedforward) reaches the claim's target.
+    """
+    rows = []
+    for claim in CLAIMS:
+        metrics = {name: run.metrics for name, run in runs[claim.scenario].items()}
+        decoupled = metrics["decoupled"]
+        against = {base: reduction(metrics[base], decoupled).get(claim.metric)
+                   for base in ("independent", "independent-pid")}
+        value = against["independent"]
+        holds = None if value is None else value > claim.target
+        rows.append({
+            "claim": claim.label, "paper": claim.paper, "scenario": claim.scenario,
+            "metric": claim.metric,
+            "values": {name: m[claim.metric] for name, m in metrics.items()},
+            "reduction_vs_independent": value,
+            "reduction_vs_independent_pid": against["independent-pid"],
+            "target": claim.target, "holds": holds,
+        })
+    return rows

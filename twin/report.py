@@ -1,0 +1,112 @@
+"""Text tables for the command line."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from gantry_twin.controllers import Controller
+
+__all__ = [
+    "format_value",
+    "print_bench",
+    "print_claims",
+    "print_comparison",
+    "print_fidelity",
+    "print_gains",
+    "print_table",
+]
+
+
+def print_table(rows: Sequence[Sequence[str]], header: Sequence[str] | None = None) -> None:
+    """Left-aligned columns, two spaces apart, indented by two."""
+    table = [list(header)] if header else []
+    table += [list(row) for row in rows]
+    widths = [max(len(row[i]) for row in table) for i in range(len(table[0]))]
+    for number, row in enumerate(table):
+        print("  " + "  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip())
+        if header and number == 0:
+            print("  " + "  ".join("-" * w for w in widths))
+
+
+def format_value(value: Any) -> str:
+    """A metric for humans: 6 significant digits, units left to the key."""
+    if value is None:
+        return "n/a"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def _percent(value: float | None) -> str:
+    return "n/a" if value is None else f"{100.0 * value:+.1f} %"
+
+
+def print_gains(controller: Controller) -> None:
+    """The controller's loops and their gains, then the design rule."""
+    for axis, gains in controller.loops:
+        units = ("N m/rad, N m/(rad s), N m s/rad" if axis == "eta2"
+                 else "N/m, N/(m s), N s/m")
+        print(f"  {controller.name} {axis} loop: kp {gains.kp:.4g}, ki {gains.ki:.4g}, "
+              f"kd {gains.kd:.4g} ({units})")
+    print(f"  rule: {controller.design}")
+
+
+def print_comparison(comparison: Any) -> None:
+    """Each metric for both controllers and the reduction 1 - candidate/baseline."""
+    base, cand = comparison.baseline, comparison.candidate
+    rows = []
+    for key, value in base.metrics.items():
+        if key in comparison.reduction:
+            rows.append((key, format_value(value), format_value(cand.metrics[key]),
+                         _percent(comparison.reduction[key])))
+    print_table(rows, header=("metric", base.controller.name, cand.controller.name,
+                              "reduction"))
+
+
+def print_claims(rows: Sequence[dict[str, Any]]) -> None:
+    """The paper's claims against the twin's figures."""
+    table = []
+    for row in rows:
+        values = row["values"]
+        holds = {True: "yes", False: "no", None: "n/a"}[row["holds"]]
+        table.append((row["claim"], row["paper"], format_value(values["independent"]),
+                      format_value(values["decoupled"]),
+                      _percent(row["reduction_vs_independent"]),
+                      _percent(row["reduction_vs_independent_pid"]), holds))
+    print_table(table, header=("claim (metric in SI units)", "paper", "independent",
+                               "decoupled", "vs independent", "vs independent-pid", "holds"))
+
+
+def print_fidelity(report: dict[str, Any]) -> None:
+    """``gantry-twin verify``: twin against the analytic model."""
+    print("twin against the analytic model (friction off for M and w2; Y held for w2)")
+    rows = [("mass matrix, max |dM_ij|/sqrt(M_ii M_jj)",
+             f"{report['mass_matrix_max_rel_error']:.2e} (bound 1e-3)")]
+    for entry in report["yaw_frequency"]:
+        error = entry["twin_rad_s"] / entry["eq28_rad_s"] - 1.0
+        rows.append((f"w2 at Y = {entry['y_m']:+.1f} m",
+                     f"{entry['twin_rad_s']:.4f} rad/s, eq. (28) {entry['eq28_rad_s']:.4f}, "
+                     f"{error:+.2e}"))
+    for entry in report["friction"]:
+        twin = ", ".join(f"{f:.3f}" for f in entry["twin_N"])
+        law = ", ".join(f"{f:.3f}" for f in entry["law_N"])
+        rows.append((f"F1, F2, Fy at {entry['velocity_m_s']:+.1f} m/s", f"{twin} N (law {law})"))
+    rows.append(("loop closure gap, 20 m/s^2 move", f"{report['loop_closure_gap_m']:.2e} m"))
+    rows.append(("loop closure angle", f"{report['loop_closure_angle_rad']:.2e} rad"))
+    print_table(rows)
+
+
+def print_bench(result: dict[str, Any]) -> None:
+    """``gantry-twin bench``."""
+    print_table([
+        ("bare mj_step", f"{result['bare_step_us']:.2f} us/step"),
+        (f"closed loop ({result['controller']}) + recording",
+         f"{result['closed_loop_step_us']:.2f} us/step"),
+        ("ratio", f"{result['ratio']:.2f}x"),
+        ("real-time factor", f"{result['realtime_factor']:.1f}x"),
+        ("steps per measurement", str(result["steps"])),
+        ("integrator, timestep", f"{result['integrator']}, {result['timestep_s']:g} s"),
+    ])
