@@ -5,9 +5,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol
 
-from .pid import PIDGains
+from .pid import PID, PIDGains
 
-__all__ = ["Controller"]
+__all__ = ["Controller", "FeedbackLoops"]
 
 
 class Controller(Protocol):
@@ -34,3 +34,29 @@ class Controller(Protocol):
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         """Forces (F1, F2, Fy), N."""
         ...
+
+
+class FeedbackLoops:
+    """The named PID loops of a controller: their gains and their reset.
+
+    Args:
+      loops: (coordinate, gains) of each loop.
+      pids: the loops themselves, in the same order.
+      design: the gain design rule, one line.
+    """
+
+    def __init__(self, loops: tuple[tuple[str, PIDGains], ...], pids: tuple[PID, ...],
+                 design: str) -> None:
+        self.loops = loops
+        self.design = design
+        self._pids = pids
+
+    @property
+    def gains(self) -> tuple[PIDGains, ...]:
+        """Gains of each loop, in ``loops`` order."""
+        return tuple(g for _, g in self.loops)
+
+    def reset(self) -> None:
+        """Clears the integrators."""
+        for pid in self._pids:
+            pid.reset()

@@ -16,13 +16,14 @@ from collections.abc import Sequence
 
 from gantry_twin.models import GantryParameters, yaw_modal_inertia
 
+from .base import FeedbackLoops
 from .independent import DEFAULT_BANDWIDTH, Bandwidth, coulomb
-from .pid import NO_FEEDBACK, PID, PIDGains
+from .pid import NO_FEEDBACK, PID
 
 __all__ = ["Decoupled"]
 
 
-class Decoupled:
+class Decoupled(FeedbackLoops):
     """Decoupling feedforward and modal PID feedback.
 
     Args:
@@ -44,11 +45,10 @@ class Decoupled:
         self._mass = p.total_mass
         self._inertia_design = yaw_modal_inertia(p, 0.0)
         inertias = (("eta1", self._mass), ("eta2", self._inertia_design), ("Y", p.m_h))
-        self.loops = tuple((name, bandwidth.gains(inertia) if feedback else NO_FEEDBACK)
-                           for name, inertia in inertias)
-        """(coordinate, gains) of each loop; eta2's scale with J(Y) / J(0)."""
-        self.design = bandwidth.describe()
-        self._pids = tuple(PID(g, dt) for _, g in self.loops)
+        # eta2's gains are designed at Y = 0 and scaled by J(Y) / J(0) every tick.
+        loops = tuple((name, bandwidth.gains(inertia) if feedback else NO_FEEDBACK)
+                      for name, inertia in inertias)
+        super().__init__(loops, tuple(PID(g, dt) for _, g in loops), bandwidth.describe())
         self._limits = tuple(force_limits)
         self._half_dt = dt / 2.0
         self._L = p.L_b
@@ -60,16 +60,6 @@ class Decoupled:
         self._cy = p.c_y
         self._coulomb = (p.c_c1, p.c_c2, p.c_cy)
         self._anticipation = anticipation * p.m_h * p.d
-
-    @property
-    def gains(self) -> tuple[PIDGains, ...]:
-        """Gains of the η1, η2 (at Y = 0) and Y loops."""
-        return tuple(g for _, g in self.loops)
-
-    def reset(self) -> None:
-        """Clears the integrators."""
-        for pid in self._pids:
-            pid.reset()
 
     def phi12(self, y: float) -> float:
         """Modal coupling φ12 at payload position ``y`` (m), m."""

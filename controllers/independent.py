@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 from gantry_twin.models import GantryParameters
 
+from .base import FeedbackLoops
 from .pid import NO_FEEDBACK, PID, PIDGains
 
 __all__ = [
@@ -75,7 +76,7 @@ def coulomb(force: float, velocity: float) -> float:
     return 0.0
 
 
-class IndependentAxis:
+class IndependentAxis(FeedbackLoops):
     """Three PID loops, X1, X2 and Y, each with its own per-axis feedforward.
 
     Args:
@@ -93,27 +94,15 @@ class IndependentAxis:
                  feedback: bool = True) -> None:
         self.name = "independent" if feedforward else "independent-pid"
         masses = axis_masses(params)
-        self.loops = tuple((axis, bandwidth.gains(m) if feedback else NO_FEEDBACK)
-                           for axis, m in zip(("X1", "X2", "Y"), masses, strict=True))
-        """(axis, gains) of each feedback loop."""
-        self.design = bandwidth.describe()
-        self._pids = tuple(PID(g, dt, limit) for (_, g), limit in zip(self.loops, force_limits,
-                                                                      strict=True))
+        loops = tuple((axis, bandwidth.gains(m) if feedback else NO_FEEDBACK)
+                      for axis, m in zip(("X1", "X2", "Y"), masses, strict=True))
+        pids = tuple(PID(g, dt, limit) for (_, g), limit in zip(loops, force_limits, strict=True))
+        super().__init__(loops, pids, bandwidth.describe())
         scale = 1.0 if feedforward else 0.0
         self._mass = tuple(scale * m for m in masses)
         self._viscous = (scale * params.c_g1, scale * params.c_g2, scale * params.c_y)
         self._coulomb = (scale * params.c_c1, scale * params.c_c2, scale * params.c_cy)
         self._half_dt = dt / 2.0
-
-    @property
-    def gains(self) -> tuple[PIDGains, ...]:
-        """Gains of the X1, X2 and Y loops."""
-        return tuple(g for _, g in self.loops)
-
-    def reset(self) -> None:
-        """Clears the integrators."""
-        for pid in self._pids:
-            pid.reset()
 
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         """Forces (F1, F2, Fy) in N (see ``controllers.base.Controller``)."""
