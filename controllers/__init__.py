@@ -12,7 +12,7 @@ from .base import Controller
 from .decoupled import Decoupled
 from .independent import DEFAULT_BANDWIDTH, Bandwidth, IndependentAxis, axis_masses, coulomb
 from .pid import PID, PIDGains
-from .profiles import PiecewiseJerk, jerk_limited, s_curve_ramp, trapezoid
+from .profiles import PiecewiseJerk, jerk_limited, s_curve_ramp, sample_move, trapezoid
 from .setpoint import Reference, point_to_point
 
 __all__ = [
@@ -34,6 +34,7 @@ __all__ = [
     "make_controller",
     "point_to_point",
     "s_curve_ramp",
+    "sample_move",
     "trapezoid",
 ]
 

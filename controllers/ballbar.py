@@ -16,7 +16,7 @@ import numpy as np
 
 from gantry_twin.models.validation import check_fields
 
-from .profiles import PiecewiseJerk, s_curve_ramp
+from .profiles import PiecewiseJerk, s_curve_ramp, sample_move
 from .setpoint import Reference
 
 __all__ = ["BallbarPath", "ballbar"]
@@ -79,11 +79,7 @@ class BallbarPath:
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Tool-point position, velocity, acceleration (X, Y) at ``t``, shapes (N, 2)."""
-        profile = self.speed_profile()
-        s, v, a_t = profile.sample(np.minimum(t, profile.duration))
-        done = t >= profile.duration
-        s = np.where(done, self.laps * self.lap_length, s)
-        v, a_t = np.where(done, 0.0, v), np.where(done, 0.0, a_t)
+        s, v, a_t = sample_move(self.speed_profile(), self.laps * self.lap_length, t)
         angle = self.start_angle - s / self.radius  # clockwise
         cos, sin = np.cos(angle), np.sin(angle)
         position = np.column_stack([self.center[0] + self.radius * cos,

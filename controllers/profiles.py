@@ -17,7 +17,7 @@ from ruckig import InputParameter, Result, Ruckig, Synchronization, Trajectory
 
 from gantry_twin.models.validation import check_fields
 
-__all__ = ["PiecewiseJerk", "jerk_limited", "s_curve_ramp", "trapezoid"]
+__all__ = ["PiecewiseJerk", "jerk_limited", "s_curve_ramp", "sample_move", "trapezoid"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,6 +86,14 @@ class PiecewiseJerk:
         return position, velocity, a0 + j * tau
 
 
+def sample_move(profile: PiecewiseJerk, distance: float, t: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Samples a rest-to-rest ``profile`` over ``distance`` (m): exactly at rest after its end."""
+    p, v, a = profile.sample(np.minimum(t, profile.duration))
+    done = t >= profile.duration  # whatever the rounding of the phase times
+    return np.where(done, distance, p), np.where(done, 0.0, v), np.where(done, 0.0, a)
+
+
 def trapezoid(distance: float, v_max: float, a_max: float) -> PiecewiseJerk:
     """Time-optimal rest-to-rest move with acceleration steps (no jerk limit).
 
@@ -96,7 +104,7 @@ def trapezoid(distance: float, v_max: float, a_max: float) -> PiecewiseJerk:
     _Limits(distance, v_max, a_max, 0.0)
     t_acc = min(v_max / a_max, math.sqrt(distance / a_max))
     v_peak = a_max * t_acc
-    t_cruise = (distance - v_peak * t_acc) / v_peak if v_peak > 0.0 else 0.0
+    t_cruise = max((distance - v_peak * t_acc) / v_peak, 0.0) if v_peak > 0.0 else 0.0
     t_dec = t_acc + t_cruise
     return PiecewiseJerk(starts=(0.0, t_acc, t_dec), jerks=(0.0, 0.0, 0.0),
                          accelerations=(a_max, 0.0, -a_max), duration=t_dec + t_acc)

@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .profiles import jerk_limited, trapezoid
+from .profiles import jerk_limited, sample_move, trapezoid
 
 __all__ = ["Reference", "point_to_point"]
 
@@ -72,9 +72,7 @@ def _profile(distance: float, v_max: float, a_max: float, jerk_time: float
         profile = trapezoid(distance, v_max, a_max)
 
         def sample_trapezoid(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-            p, v, a = profile.sample(t)
-            done = t >= profile.duration  # exactly at rest, whatever the rounding
-            return np.where(done, distance, p), np.where(done, 0.0, v), np.where(done, 0.0, a)
+            return sample_move(profile, distance, t)
 
         return sample_trapezoid, profile.duration
     trajectory = jerk_limited([distance], v_max, a_max, jerk_time)

@@ -68,9 +68,9 @@
       <geom name="carriage1" class="moving" size="0.06 0.04 0.02"/>
 
       <body name="crossarm" pos="0 0.3625 0.04">
-        <!-- m_b = 22.8 kg; J_b = 1.0 kg m^2 (Table I) less the yaw inertia
-             of flexure2, which rotates with the cross-arm. -->
-        <inertial pos="0 0 0" mass="22.8" diaginertia="0.999 0.999 0.999"/>
+        <!-- m_b = 22.8 kg; J_b = 1.0 kg m^2 (Table I) less the 5 % that
+             flexure2 carries: it yaws with the cross-arm. -->
+        <inertial pos="0 0 0" mass="22.8" diaginertia="0.95 0.95 0.95"/>
         <!-- k_b1 = 1987.5 Nm/rad, c_b1 = 9 Nm/(rad/s), Table I. -->
         <joint name="flex1" class="flexure" pos="0 -0.3625 0" stiffness="1987.5"
                damping="9"/>
@@ -96,11 +96,11 @@
       <geom name="carriage2" class="moving" size="0.06 0.04 0.02"/>
 
       <body name="flexure2" pos="0 0 0.04">
-        <!-- Flexure plate of joint 2: 5 % of m_2 = 0.535 kg, yaw inertia
-             0.1 % of J_b = 0.001 kg m^2; both are taken out of m_2 and J_b so
-             the totals stay Table I's. A physical mass keeps the loop
-             closure stiff (soft equality with a near-massless body). -->
-        <inertial pos="0 0 0" mass="0.535" diaginertia="0.001 0.001 0.001"/>
+        <!-- Flexure plate and clamp of joint 2: 5 % of m_2 = 0.535 kg and 5 %
+             of J_b = 0.05 kg m^2 of yaw inertia, both taken out of m_2 and J_b
+             so the totals stay Table I's. A physical mass and inertia keep the
+             loop closure stiff (a soft equality with a near-massless body). -->
+        <inertial pos="0 0 0" mass="0.535" diaginertia="0.05 0.05 0.05"/>
         <joint name="transverse2" type="slide" axis="0 1 0"/>
         <!-- k_b2 = 1987.5 Nm/rad, c_b2 = 9 Nm/(rad/s), Table I. -->
         <joint name="flex2" class="flexure" stiffness="1987.5" damping="9"/>

@@ -126,7 +126,7 @@ class GantryParameters:
         return _FIELDS[key][1]
 
     @staticmethod
-    def keys() -> tuple[str, ...]:
+    def symbols() -> tuple[str, ...]:
         """The Table I symbols, in Table I order."""
         return tuple(_FIELDS)
 

@@ -32,7 +32,7 @@ def _write(path: pathlib.Path, values: dict[str, object]) -> pathlib.Path:
 
 def test_defaults_are_table_i() -> None:
     assert TABLE_I.as_dict() == PAPER_TABLE_I
-    assert list(GantryParameters.keys()) == list(PAPER_TABLE_I)
+    assert list(GantryParameters.symbols()) == list(PAPER_TABLE_I)
 
 
 def test_shipped_table_i_file_is_table_i() -> None:

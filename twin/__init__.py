@@ -1,6 +1,6 @@
 """The twin: MuJoCo model and data, simulation loop, scenarios, metrics and CLI."""
 
-from .build import build_model, build_spec, write_xml
+from .build import apply_parameters, build_model, build_spec, write_xml
 from .machine import ACTUATORS, ENCODERS, GantryTwin
 from .metrics import compute_metrics, settling_time
 from .runner import (
@@ -26,6 +26,7 @@ __all__ = [
     "Recording",
     "RunResult",
     "SimulationBusyError",
+    "apply_parameters",
     "build_model",
     "build_spec",
     "compute_metrics",

@@ -18,6 +18,7 @@ from gantry_twin.models import GANTRY_XML, SCENE_XML, TABLE_I, GantryParameters
 __all__ = [
     "FLEXURE2_MASS_FRACTION",
     "FLEXURE2_YAW_INERTIA_FRACTION",
+    "apply_parameters",
     "build_model",
     "build_spec",
     "write_xml",
@@ -25,7 +26,7 @@ __all__ = [
 
 FLEXURE2_MASS_FRACTION = 0.05
 """Share of m_2 carried by the flexure-2 body (it translates with carriage 2)."""
-FLEXURE2_YAW_INERTIA_FRACTION = 0.001
+FLEXURE2_YAW_INERTIA_FRACTION = 0.05
 """Share of J_b carried by the flexure-2 body (it yaws with the cross-arm)."""
 _CARRIAGE_INERTIA = 0.02
 """Rotary inertia of a carriage, kg m^2: it never rotates, so it does not act."""
@@ -107,9 +108,14 @@ def build_spec(params: GantryParameters = TABLE_I, *, scene: bool = False) -> mu
         the bare machine in models/gantry.xml.
     """
     spec = mujoco.MjSpec.from_file(str(SCENE_XML if scene else GANTRY_XML))
+    apply_parameters(spec, params)
+    return spec
+
+
+def apply_parameters(spec: mujoco.MjSpec, params: GantryParameters) -> None:
+    """Writes every parameter-dependent value of ``params`` into a gantry ``spec``, in place."""
     for assignment in _assignments(params, spec):
         _set(spec, *assignment)
-    return spec
 
 
 def build_model(params: GantryParameters = TABLE_I, *, scene: bool = False) -> mujoco.MjModel:

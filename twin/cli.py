@@ -145,6 +145,86 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return _faulted([run for by_controller in runs.values() for run in by_controller.values()])
 
 
+def _identify(params: GantryParameters) -> Any:
+    """Runs the campaign with a progress bar on stderr."""
+    from tqdm import tqdm
+
+    from gantry_twin.identification import EXPERIMENTS, Bench, run_campaign
+
+    from .machine import GantryTwin
+
+    bench = Bench(GantryTwin(params), params.L_b, params.L_h)
+    with tqdm(total=len(EXPERIMENTS), desc="identification", unit="experiment",
+              file=sys.stderr, leave=True) as bar:
+        def done(name: str) -> None:
+            bar.set_postfix_str(name)
+            bar.update()
+
+        return run_campaign(bench, progress=done)
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from gantry_twin.identification import comparison
+    from gantry_twin.models import save_parameters
+
+    params = _params(args.params)
+    campaign = _identify(params)
+    result = comparison(campaign, params)
+    report.print_identification(result)
+    if args.sysid:
+        result["sysid"] = _sysid(params, campaign)
+        report.print_sysid(result["sysid"])
+    if args.json is not None:
+        _write_json(args.json, result)
+    if args.save_params is not None:
+        try:
+            save_parameters(campaign.identified, args.save_params)
+        except OSError as error:
+            raise InputError(f"cannot write {args.save_params}: {error.strerror}") from None
+        print(f"wrote {args.save_params}")
+    return 0
+
+
+def _sysid(params: GantryParameters, campaign: Any) -> dict[str, Any]:
+    """mujoco.sysid fit beside the paper procedure's values."""
+    try:
+        import mujoco.sysid  # noqa: F401
+        from mujoco.sysid import optimize  # noqa: F401
+    except ImportError:
+        raise InputError("--sysid needs MuJoCo's sysid extra: pip install "
+                         "'gantry-twin[sysid]'") from None
+    from gantry_twin.identification import Bench
+    from gantry_twin.identification.sysid_check import (
+        paper_values,
+        sysid_cross_check,
+        sysid_table,
+    )
+
+    from .machine import GantryTwin
+
+    print("mujoco.sysid cross-check (starts 30 % off; about six minutes) ...",
+          file=sys.stderr)
+    bench = Bench(GantryTwin(params), params.L_b, params.L_h)
+    result = sysid_cross_check(bench, params, params)
+    return {"rows": sysid_table(result, params, paper_values(campaign)),
+            "iterations": result.iterations, "wall_time_s": result.wall_time_s}
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from gantry_twin.identification.validation import validate_model
+
+    machine = _params(args.params)
+    model = _model(args) or _identify(machine).identified
+    result = validate_model(machine, model)
+    print("simplified model (eqs. 11-17, identified parameters) against the twin, "
+          "p2p-diagonal (Fig. 3)")
+    report.print_validation(result)
+    if args.json is not None:
+        _write_json(args.json, {name: {k: v for k, v in entry.items() if k != "series"}
+                                for name, entry in result.items()})
+    return 0
+
+
 def _cmd_model(args: argparse.Namespace) -> int:
     from .build import write_xml
 
@@ -226,6 +306,20 @@ def _parser() -> _Parser:
     _add_machine_options(gains)
     _add_rate(gains)
     gains.set_defaults(func=_cmd_gains)
+
+    identify = sub.add_parser("identify", help="the paper's identification campaign on the twin")
+    _add_machine_options(identify)
+    identify.add_argument("--json", metavar="OUT.json", help="write true against identified")
+    identify.add_argument("--save-params", metavar="OUT.toml",
+                          help="write the identified parameter set")
+    identify.add_argument("--sysid", action="store_true",
+                          help="also fit the MJCF with mujoco.sysid and report it beside")
+    identify.set_defaults(func=_cmd_identify)
+
+    validate = sub.add_parser("validate", help="the simplified model against the twin (Fig. 3)")
+    _add_machine_options(validate, model=True)
+    validate.add_argument("--json", metavar="OUT.json", help="write the comparison as JSON")
+    validate.set_defaults(func=_cmd_validate)
 
     model = sub.add_parser("model", help="write the twin as a standalone MJCF file")
     _add_machine_options(model)

@@ -14,7 +14,10 @@ __all__ = [
     "print_comparison",
     "print_fidelity",
     "print_gains",
+    "print_identification",
+    "print_sysid",
     "print_table",
+    "print_validation",
 ]
 
 
@@ -110,3 +113,53 @@ def print_bench(result: dict[str, Any]) -> None:
         ("steps per measurement", str(result["steps"])),
         ("integrator, timestep", f"{result['integrator']}, {result['timestep_s']:g} s"),
     ])
+
+
+def _relative(value: float | None) -> str:
+    return "n/a" if value is None else f"{100.0 * value:+.3f} %"
+
+
+def print_identification(result: dict[str, Any]) -> None:
+    """``gantry-twin identify``: every Table I symbol, true against identified."""
+    rows = []
+    for key, row in result["parameters"].items():
+        rows.append((key, f"{row['true']:.6g}", f"{row['identified']:.6g}",
+                     _relative(row["rel_error"]), f"{row['std_error']:.2g}", row["source"]))
+    print_table(rows, header=("parameter", "true", "identified", "error", "std error",
+                              "from"))
+    print("\nmeasured directly:")
+    print_table([(key, f"{row['true']:.6g}", f"{row['identified']:.6g}",
+                  _relative(row["rel_error"]), f"{row['std_error']:.2g}", row["source"])
+                 for key, row in result["measured"].items()],
+                header=("quantity", "true", "identified", "error", "std error", "from"))
+    p = result["parameters"]
+    print(f"\nnotes:\n  k_b1, k_b2 and c_b1, c_b2 act only as sums on F1, F2: each is half "
+          f"the identified sum, as Table I splits them.\n  J_b and J_h follow from eq. (21), "
+          f"J = m L²/12; the true values here differ from that by "
+          f"{100 * p['J_b']['eq21_allowance']:.2f} % and {100 * p['J_h']['eq21_allowance']:.2f} %"
+          f", which bounds what the procedure can recover\n  (and biases m_b, m_1, m_2 a little)."
+          f"\n  standard errors treat samples as independent: on these correlated samples they "
+          f"are lower bounds.\n  campaign wall time {result['wall_time_s']:.1f} s")
+
+
+def print_validation(result: dict[str, dict[str, Any]]) -> None:
+    """``gantry-twin validate``: simplified model against the twin, per controller."""
+    rows = []
+    for controller, entry in result.items():
+        for signal in entry["nrms_difference"]:
+            rows.append((controller, signal, f"{1e6 * entry['peak_twin_m'][signal]:.3f}",
+                         f"{1e6 * entry['peak_model_m'][signal]:.3f}",
+                         f"{100 * entry['nrms_difference'][signal]:.1f} %"))
+    print_table(rows, header=("controller", "error", "twin peak um", "model peak um",
+                              "NRMS difference"))
+
+
+def print_sysid(result: dict[str, Any]) -> None:
+    """The mujoco.sysid fit beside the paper procedure, per fitted quantity."""
+    rows = [(key, f"{row['true']:.6g}", f"{row['start']:.6g}", f"{row['sysid']:.6g}",
+             _relative(row["sysid_rel_error"]), f"{row['paper']:.6g}",
+             _relative(row["paper_rel_error"])) for key, row in result["rows"].items()]
+    print("\nmujoco.sysid against the paper's procedure (k_b, c_b: flexure sums):")
+    print_table(rows, header=("quantity", "true", "sysid start", "sysid", "error",
+                              "paper procedure", "error"))
+    print(f"  {result['iterations']} iterations, {result['wall_time_s']:.0f} s")

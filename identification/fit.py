@@ -1,0 +1,98 @@
+"""Least-squares fits with standard errors from the residuals."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["Estimate", "Fit", "combine", "least_squares", "propagate"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Estimate:
+    """An identified value.
+
+    Attributes:
+      value: the estimate, SI units.
+      std_error: its standard error from the regression residuals (samples
+        treated as independent, so on correlated data a lower bound).
+      source: which experiment (or relation) gave it.
+    """
+
+    value: float
+    std_error: float
+    source: str
+
+
+@dataclasses.dataclass(frozen=True)
+class Fit:
+    """Result of b ≈ A x.
+
+    Attributes:
+      names: one per column of A. values, std_errors: per column.
+      residual_rms: RMS of b - A x, in the units of b. samples: rows of A.
+    """
+
+    names: tuple[str, ...]
+    values: np.ndarray
+    std_errors: np.ndarray
+    residual_rms: float
+    samples: int
+
+    def __getitem__(self, name: str) -> float:
+        return float(self.values[self.names.index(name)])
+
+    def estimate(self, name: str, source: str, scale: float = 1.0) -> Estimate:
+        """Column ``name`` times ``scale`` as an :class:`Estimate`."""
+        index = self.names.index(name)
+        return Estimate(scale * float(self.values[index]),
+                        abs(scale) * float(self.std_errors[index]), source)
+
+
+def least_squares(columns: Mapping[str, np.ndarray], target: np.ndarray) -> Fit:
+    """Fits ``target`` as a linear combination of ``columns`` (name -> regressor).
+
+    Raises:
+      ValueError: fewer samples than unknowns, or collinear regressors.
+    """
+    names = tuple(columns)
+    a = np.column_stack([np.asarray(columns[name], dtype=float) for name in names])
+    b = np.asarray(target, dtype=float)
+    n, p = a.shape
+    if n <= p:
+        raise ValueError(f"{n} samples cannot fit {p} unknowns ({', '.join(names)})")
+    scale = np.linalg.norm(a, axis=0)
+    if np.any(scale == 0.0):
+        raise ValueError(f"regressor '{names[int(np.argmin(scale))]}' is zero in every sample")
+    x, _, rank, _ = np.linalg.lstsq(a / scale, b, rcond=None)
+    if rank < p:
+        raise ValueError(f"regressors {', '.join(names)} are collinear in this experiment")
+    x = x / scale
+    residual = b - a @ x
+    sigma2 = float(residual @ residual) / (n - p)
+    covariance = sigma2 * np.linalg.inv(a.T @ a)
+    return Fit(names, x, np.sqrt(np.diag(covariance)), math.sqrt(float(np.mean(residual**2))), n)
+
+
+def combine(values: Sequence[Estimate], weights: Sequence[float], source: str) -> Estimate:
+    """Σ w_i x_i with the standard errors added in quadrature (independent inputs)."""
+    value = sum(w * e.value for w, e in zip(weights, values, strict=True))
+    error = math.sqrt(sum((w * e.std_error) ** 2 for w, e in zip(weights, values, strict=True)))
+    return Estimate(value, error, source)
+
+
+def propagate(function: Callable[..., float], inputs: Sequence[Estimate], source: str
+              ) -> Estimate:
+    """f(inputs) with a first-order (finite-difference) standard error, inputs independent."""
+    values = [e.value for e in inputs]
+    value = function(*values)
+    variance = 0.0
+    for i, e in enumerate(inputs):
+        step = 1e-6 * max(abs(values[i]), 1e-9)
+        shifted = list(values)
+        shifted[i] += step
+        variance += ((function(*shifted) - value) / step * e.std_error) ** 2
+    return Estimate(float(value), math.sqrt(variance), source)
