@@ -10,6 +10,7 @@ import argparse
 import importlib.metadata
 import json
 import math
+import os
 import pathlib
 import sys
 from collections.abc import Sequence
@@ -278,13 +279,24 @@ def _add_rate(parser: argparse.ArgumentParser) -> None:
                         metavar="HZ", help="control rate (default 10000)")
 
 
+def _command(sub: Any, name: str, help_text: str, func: Any, *, machine: bool = True,
+             model: bool = False, json_help: str | None = None) -> argparse.ArgumentParser:
+    """A sub-command with the usual --params [--model-params] [--json] options."""
+    parser = sub.add_parser(name, help=help_text)
+    if machine:
+        _add_machine_options(parser, model=model)
+    if json_help is not None:
+        parser.add_argument("--json", metavar="OUT.json", help=json_help)
+    parser.set_defaults(func=func)
+    return parser
+
+
 def _parser() -> _Parser:
     parser = _Parser(prog="gantry-twin", description=__doc__.splitlines()[0])
     version = importlib.metadata.version("gantry-twin")
     parser.add_argument("--version", action="version", version=f"gantry-twin {version}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    sub.add_parser("scenarios", help="list the built-in scenarios").set_defaults(
-        func=_cmd_scenarios)
+    _command(sub, "scenarios", "list the built-in scenarios", _cmd_scenarios, machine=False)
 
     run = sub.add_parser("run", help="run a scenario headless and print its metrics")
     _add_run_options(run)
@@ -297,49 +309,31 @@ def _parser() -> _Parser:
                          choices=sorted(set(CONTROLLERS) - {"decoupled"}))
     compare.set_defaults(func=_cmd_compare)
 
-    paper = sub.add_parser("paper", help="the paper's claims measured on the twin")
-    _add_machine_options(paper, model=True)
-    paper.add_argument("--json", metavar="OUT.json", help="write the claims table as JSON")
-    paper.set_defaults(func=_cmd_paper)
+    _command(sub, "paper", "the paper's claims measured on the twin", _cmd_paper, model=True,
+             json_help="write the claims table as JSON")
+    _add_rate(_command(sub, "gains", "every controller's gains and their design rule",
+                       _cmd_gains))
 
-    gains = sub.add_parser("gains", help="every controller's gains and their design rule")
-    _add_machine_options(gains)
-    _add_rate(gains)
-    gains.set_defaults(func=_cmd_gains)
-
-    identify = sub.add_parser("identify", help="the paper's identification campaign on the twin")
-    _add_machine_options(identify)
-    identify.add_argument("--json", metavar="OUT.json", help="write true against identified")
+    identify = _command(sub, "identify", "the paper's identification campaign on the twin",
+                        _cmd_identify, json_help="write true against identified")
     identify.add_argument("--save-params", metavar="OUT.toml",
                           help="write the identified parameter set")
     identify.add_argument("--sysid", action="store_true",
                           help="also fit the MJCF with mujoco.sysid and report it beside")
-    identify.set_defaults(func=_cmd_identify)
 
-    validate = sub.add_parser("validate", help="the simplified model against the twin (Fig. 3)")
-    _add_machine_options(validate, model=True)
-    validate.add_argument("--json", metavar="OUT.json", help="write the comparison as JSON")
-    validate.set_defaults(func=_cmd_validate)
-
-    model = sub.add_parser("model", help="write the twin as a standalone MJCF file")
-    _add_machine_options(model)
+    _command(sub, "validate", "the simplified model against the twin (Fig. 3)", _cmd_validate,
+             model=True, json_help="write the comparison as JSON")
+    model = _command(sub, "model", "write the twin as a standalone MJCF file", _cmd_model)
     model.add_argument("--xml", metavar="OUT.xml", required=True, help="file to write")
-    model.set_defaults(func=_cmd_model)
+    _command(sub, "verify", "measure the twin against the analytic model", _cmd_verify,
+             json_help="write the measurements as JSON")
 
-    verify = sub.add_parser("verify", help="measure the twin against the analytic model")
-    _add_machine_options(verify)
-    verify.add_argument("--json", metavar="OUT.json", help="write the measurements as JSON")
-    verify.set_defaults(func=_cmd_verify)
-
-    bench = sub.add_parser("bench", help="closed-loop cost against bare mj_step")
-    bench.add_argument("--json", metavar="OUT.json", help="write the figures as JSON")
+    bench = _command(sub, "bench", "closed-loop cost against bare mj_step", _cmd_bench,
+                     machine=False, json_help="write the figures as JSON")
     bench.add_argument("--repeats", type=int, default=5, help="best of N (default 5)")
     bench.add_argument("--controller", default="independent", choices=sorted(CONTROLLERS))
     _add_rate(bench)
-    bench.set_defaults(func=_cmd_bench)
-
-    sub.add_parser("demo", help="the main job on the built-in twin").set_defaults(
-        func=_cmd_demo)
+    _command(sub, "demo", "the main job on the built-in twin", _cmd_demo, machine=False)
     return parser
 
 
@@ -351,6 +345,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as error:  # InputError, ParameterFileError, validation errors
         print(f"gantry-twin: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # The reader (head, less) left early: not a failure of the run.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":
