@@ -61,6 +61,19 @@ def _write_json(path: str, payload: dict[str, Any]) -> None:
         raise InputError(f"cannot write {path}: {error.strerror}") from None
 
 
+def _write_rrd(path: str | None, runs: Sequence[Any], by_scenario: bool = False) -> None:
+    """A Rerun recording of ``runs`` (nothing when ``path`` is None)."""
+    if path is None:
+        return
+    from .viewing import write_recording
+
+    try:
+        write_recording(path, runs, by_scenario=by_scenario)
+    except (OSError, RuntimeError) as error:
+        raise InputError(f"cannot write {path}: {error}") from None
+    print(f"wrote {path}; open it with: rerun {path}")
+
+
 def _faulted(runs: Sequence[Any]) -> int:
     """Prints one line per faulted run; the exit code."""
     code = 0
@@ -91,6 +104,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                         for key, value in result.metrics.items()])
     if args.json is not None:
         _write_json(args.json, result.as_json())
+    _write_rrd(args.rrd, [result])
     return _faulted([result])
 
 
@@ -110,6 +124,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     report.print_comparison(comparison)
     if args.json is not None:
         _write_json(args.json, comparison.as_json())
+    _write_rrd(args.rrd, [comparison.baseline, comparison.candidate])
     return _faulted([comparison.baseline, comparison.candidate])
 
 
@@ -143,6 +158,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
           "decoupling against independent-axis control")
     runs = run_experiments()
     report.print_claims(claims_table(runs))
+    _write_rrd("demo.rrd", [by_controller[name] for by_controller in runs.values()
+                            for name in ("independent", "decoupled")], by_scenario=True)
     return _faulted([run for by_controller in runs.values() for run in by_controller.values()])
 
 
@@ -271,6 +288,7 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
                                          "or a scenario .toml file")
     _add_machine_options(parser, model=True)
     parser.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
+    parser.add_argument("--rrd", metavar="OUT.rrd", help="write a Rerun recording")
     _add_rate(parser)
 
 

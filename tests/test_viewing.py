@@ -1,0 +1,85 @@
+"""Rerun recordings, read back with the SDK's own rerun CLI."""
+
+from __future__ import annotations
+
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+from collections.abc import Sequence
+
+import pytest
+
+from gantry_twin.controllers import IndependentAxis
+from gantry_twin.models import TABLE_I
+from gantry_twin.twin import GantryTwin, compute_metrics, get_scenario, simulate
+from gantry_twin.twin.cli import main
+from gantry_twin.twin.session import RunResult
+from gantry_twin.twin.viewing import write_recording
+
+RERUN = shutil.which("rerun", path=str(pathlib.Path(sys.executable).parent))
+pytestmark = pytest.mark.skipif(RERUN is None, reason="the rerun CLI ships with rerun-sdk")
+
+
+def _chunks(path: pathlib.Path) -> dict[str, int]:
+    """Time-indexed rows (scalars, poses) per entity path, from ``rerun rrd print``."""
+    out = subprocess.run([RERUN, "rrd", "print", str(path)], capture_output=True, text=True,
+                         check=True).stdout
+    rows: dict[str, int] = {}
+    pattern = r"with (\d+) rows .*? - (\S+) - data columns: \[([^\]]*)\]"
+    for count, entity, columns in re.findall(pattern, out):
+        if "Scalars" in columns or "Transform3D" in columns:
+            rows[entity] = rows.get(entity, 0) + int(count)
+    assert "Blueprint" in out  # the default blueprint travels with the file
+    return rows
+
+
+def _verify(path: pathlib.Path) -> None:
+    done = subprocess.run([RERUN, "rrd", "verify", str(path)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
+def test_compare_writes_both_controllers_one_sample_per_tick(tmp_path: pathlib.Path) -> None:
+    path = tmp_path / "cmp.rrd"
+    assert main(["compare", "p2p-sync", "--rrd", str(path)]) == 0
+    _verify(path)
+    rows = _chunks(path)
+    ticks = len(get_scenario("p2p-sync").reference(1e4).time)
+    for controller in ("independent", "decoupled"):
+        for series in ("errors/X1", "errors/X2", "errors/Y", "sync/sync", "yaw/yaw",
+                       "forces/F1", "forces/F2", "forces/Fy", "reference/X1"):
+            assert rows[f"/{controller}/{series}"] == ticks, (controller, series)
+        for body in ("carriage1", "carriage2", "crossarm", "crossarm/payload"):
+            assert rows[f"/{controller}/scene/{body}"] == ticks  # a pose per tick
+
+
+def test_a_faulted_run_still_leaves_a_readable_recording(tmp_path: pathlib.Path) -> None:
+    class Failing(IndependentAxis):
+        calls = 0
+
+        def update(self, ref: Sequence[float], meas: Sequence[float]
+                   ) -> tuple[float, float, float]:
+            self.calls += 1
+            if self.calls > 1234:
+                raise ArithmeticError("drive fault")
+            return super().update(ref, meas)
+
+    scenario = get_scenario("p2p-diagonal")
+    twin = GantryTwin()
+    controller = Failing(TABLE_I, 1e-4, twin.force_limits)
+    recording = simulate(twin, controller, scenario.reference(1e4))
+    assert recording.fault is not None and recording.ticks == 1234
+    run = RunResult(scenario, controller, TABLE_I, recording,
+                    compute_metrics(recording, scenario.settle_window))
+    path = tmp_path / "fault.rrd"
+    write_recording(path, [run])
+    _verify(path)
+    assert _chunks(path)["/independent/errors/X1"] == 1234
+
+
+def test_unwritable_recording_path_exits_2(tmp_path: pathlib.Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "p2p-sync", "--rrd", str(tmp_path / "no" / "x.rrd")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "cannot write" in err

@@ -1,0 +1,153 @@
+"""Recordings for the Rerun viewer: every Rerun call of the project is here.
+
+A recording holds, per run (an entity prefix per controller), the 3D gantry
+moving on the simulation timeline and the time series of a run, each sample
+at its control tick (sent column-wise with ``rr.send_columns``), with a
+default blueprint that opens on the scene and the grouped plots. Files only:
+nothing is spawned or sent over the network here.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+from collections.abc import Sequence
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from gantry_twin.models import GantryParameters
+
+from .session import RunResult
+
+__all__ = ["YAW_GAIN", "write_recording"]
+
+YAW_GAIN = 1000.0
+"""How much the 3D scene exaggerates the yaw (it is micro-radians)."""
+TIMELINE = "time"
+
+_GROUPS = {
+    "errors": ("tracking errors (µm)", ("X1", "X2", "Y")),
+    "sync": ("synchronisation error X1 - X2 (µm)", ("sync",)),
+    "yaw": ("yaw (µrad)", ("yaw",)),
+    "forces": ("motor forces (N)", ("F1", "F2", "Fy")),
+    "reference": ("references (m)", ("X1", "X2", "Y")),
+}
+
+
+def _quaternion_z(angle: np.ndarray) -> np.ndarray:
+    """xyzw quaternions of rotations by ``angle`` (rad) about +z, shape (n, 4)."""
+    zero = np.zeros_like(angle)
+    return np.column_stack([zero, zero, np.sin(angle / 2.0), np.cos(angle / 2.0)])
+
+
+def _log_machine(rec: rr.RecordingStream, prefix: str, p: GantryParameters) -> None:
+    """Static geometry: rails, carriages, cross-arm and payload sized from ``p``."""
+    half = p.L_b / 2.0
+    grey, orange = [115, 120, 128], [217, 140, 51]
+    rec.log(f"{prefix}/scene/rails", rr.Boxes3D(
+        centers=[[0.0, -half, -0.03], [0.0, half, -0.03]], half_sizes=[[0.35, 0.02, 0.02]] * 2,
+        colors=[grey, grey]), static=True)
+    for name in ("carriage1", "carriage2"):
+        rec.log(f"{prefix}/scene/{name}", rr.Boxes3D(half_sizes=[[0.06, 0.04, 0.02]],
+                                                      colors=[orange]), static=True)
+    rec.log(f"{prefix}/scene/crossarm", rr.Boxes3D(half_sizes=[[0.03, half, 0.02]],
+                                                    colors=[orange]), static=True)
+    rec.log(f"{prefix}/scene/crossarm/payload", rr.Boxes3D(
+        centers=[[-p.d, 0.0, 0.0]], half_sizes=[[0.08, p.L_h / 2.0, 0.02]],
+        colors=[[51, 140, 217]]), static=True)
+
+
+def _send_scene(rec: rr.RecordingStream, prefix: str, run: RunResult, yaw_gain: float) -> None:
+    recording, half = run.recording, run.params.L_b / 2.0
+    index = [rr.TimeColumn(TIMELINE, duration=recording.time)]
+    x1, x2, y = recording.position.T
+    zeros = np.zeros_like(x1)
+    for name, x, side in (("carriage1", x1, -half), ("carriage2", x2, half)):
+        rr.send_columns(f"{prefix}/scene/{name}", indexes=index, recording=rec,
+                        columns=rr.Transform3D.columns(
+                            translation=np.column_stack([x, zeros + side, zeros])))
+    rr.send_columns(f"{prefix}/scene/crossarm", indexes=index, recording=rec,
+                    columns=rr.Transform3D.columns(
+                        translation=np.column_stack([(x1 + x2) / 2.0, zeros, zeros + 0.04]),
+                        quaternion=_quaternion_z(yaw_gain * recording.yaw)))
+    rr.send_columns(f"{prefix}/scene/crossarm/payload", indexes=index, recording=rec,
+                    columns=rr.Transform3D.columns(
+                        translation=np.column_stack([zeros, y, zeros + 0.04])))
+
+
+def _series(run: RunResult) -> dict[str, dict[str, np.ndarray]]:
+    recording = run.recording
+    error = recording.tracking_error * 1e6
+    reference = recording.reference.position[: recording.ticks]
+    return {
+        "errors": {"X1": error[:, 0], "X2": error[:, 1], "Y": error[:, 2]},
+        "sync": {"sync": (recording.sync_error - (reference[:, 0] - reference[:, 1])) * 1e6},
+        "yaw": {"yaw": recording.yaw * 1e6},
+        "forces": {"F1": recording.force[:, 0], "F2": recording.force[:, 1],
+                   "Fy": recording.force[:, 2]},
+        "reference": {"X1": reference[:, 0], "X2": reference[:, 1], "Y": reference[:, 2]},
+    }
+
+
+def _send_series(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
+    index = [rr.TimeColumn(TIMELINE, duration=run.recording.time)]
+    for group, signals in _series(run).items():
+        for name, values in signals.items():
+            path = f"{prefix}/{group}/{name}"
+            rec.log(path, rr.SeriesLines(names=f"{prefix} {name}"), static=True)
+            rr.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values),
+                            recording=rec)
+
+
+def _layout(prefixes: Sequence[str], name: str) -> rrb.Horizontal:
+    """3D scenes on the left, one plot per signal group (runs overlaid) on the right."""
+    scenes = [rrb.Spatial3DView(origin=f"/{p}/scene", name=f"{p}: gantry (yaw x{YAW_GAIN:g})")
+              for p in prefixes]
+    plots = [rrb.TimeSeriesView(origin="/", name=title,
+                                contents=[f"+ /{p}/{group}/**" for p in prefixes])
+             for group, (title, _) in _GROUPS.items()]
+    return rrb.Horizontal(rrb.Vertical(*scenes), rrb.Vertical(*plots), column_shares=[2, 3],
+                          name=name)
+
+
+def _blueprint(prefixes: Sequence[str]) -> rrb.Blueprint:
+    """One tab per scenario when prefixes are "scenario/controller"."""
+    groups: dict[str, list[str]] = {}
+    for prefix in prefixes:
+        groups.setdefault(prefix.rpartition("/")[0], []).append(prefix)
+    tabs = [_layout(members, name or "run") for name, members in groups.items()]
+    root = tabs[0] if len(tabs) == 1 else rrb.Tabs(*tabs)
+    return rrb.Blueprint(root, collapse_panels=True)
+
+
+def write_recording(path: str | pathlib.Path, runs: Sequence[RunResult],
+                    yaw_gain: float = YAW_GAIN, by_scenario: bool = False) -> None:
+    """Writes ``runs`` as a Rerun .rrd file, one entity prefix per run.
+
+    The prefix is the controller's name, or "scenario/controller" with
+    ``by_scenario`` (one blueprint tab per scenario). The file is complete when
+    this returns, also for a run that faulted (it holds the data up to the fault).
+
+    Raises:
+      OSError: the file cannot be written.
+    """
+    if not math.isfinite(yaw_gain) or yaw_gain <= 0.0:
+        raise ValueError(f"yaw gain must be > 0, got {yaw_gain!r}")
+    prefixes = [f"{r.scenario.name}/{r.controller.name}" if by_scenario else r.controller.name
+                for r in runs]
+    if not runs or len(set(prefixes)) != len(prefixes):
+        raise ValueError("a recording needs runs with distinct names")
+    pathlib.Path(path).write_bytes(b"")  # fail here, clearly: the SDK only warns
+    rec = rr.RecordingStream("gantry-twin", recording_id=f"gantry-twin-{prefixes[0]}")
+    rec.save(str(path), default_blueprint=_blueprint(prefixes))
+    try:
+        for prefix, run in zip(prefixes, runs, strict=True):
+            _log_machine(rec, prefix, run.params)
+            if run.recording.ticks:
+                _send_scene(rec, prefix, run, yaw_gain)
+                _send_series(rec, prefix, run)
+    finally:
+        rec.flush()
+        rec.disconnect()
