@@ -121,6 +121,8 @@ def test_bench_reports_the_ratio(tmp_path: pathlib.Path) -> None:
     assert payload["ratio"] == pytest.approx(
         payload["closed_loop_step_us"] / payload["bare_step_us"])
     assert payload["ratio"] > 1.0 and payload["steps"] > 5000
+    assert payload["recording_overhead"] == pytest.approx(
+        payload["recording_s"] / payload["headless_run_s"])
 
 
 def test_demo_prints_the_claims_table(capsys: pytest.CaptureFixture[str]) -> None:

@@ -54,6 +54,17 @@ def test_compare_writes_both_controllers_one_sample_per_tick(tmp_path: pathlib.P
             assert rows[f"/{controller}/scene/{body}"] == ticks  # a pose per tick
 
 
+def test_ballbar_recording_has_the_polar_view(tmp_path: pathlib.Path) -> None:
+    path = tmp_path / "ballbar.rrd"
+    assert main(["compare", "ballbar", "--rrd", str(path)]) == 0
+    _verify(path)
+    out = subprocess.run([RERUN, "rrd", "print", str(path)], capture_output=True, text=True,
+                         check=True).stdout
+    for controller in ("independent", "decoupled"):
+        assert f"/{controller}/ballbar/path - data columns: [LineStrips2D" in out
+        assert f"/{controller}/ballbar/reference" in out
+
+
 def test_a_faulted_run_still_leaves_a_readable_recording(tmp_path: pathlib.Path) -> None:
     class Failing(IndependentAxis):
         calls = 0

@@ -44,6 +44,27 @@ def _closed_loop_step_time(twin: GantryTwin, rate_hz: float, controller_name: st
     return elapsed / steps, steps
 
 
+def _recording_overhead(rate_hz: float, controller_name: str, repeats: int) -> dict[str, float]:
+    """Best-of wall time of a headless p2p-sync run, and of writing its Rerun recording."""
+    import tempfile
+
+    from .session import run_scenario
+    from .viewing import write_recording
+
+    scenario = get_scenario("p2p-sync")
+    run_times, write_times = [], []
+    with tempfile.TemporaryDirectory() as folder:
+        for _ in range(repeats):
+            start = time.perf_counter()
+            result = run_scenario(scenario, controller_name, control_rate_hz=rate_hz)
+            run_times.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            write_recording(f"{folder}/bench.rrd", [result])
+            write_times.append(time.perf_counter() - start)
+    run, write = min(run_times), min(write_times)
+    return {"headless_run_s": run, "recording_s": write, "recording_overhead": write / run}
+
+
 def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
               controller: str = "independent") -> dict[str, Any]:
     """Best-of-``repeats`` per-step times, bare and closed loop, and their ratio."""
@@ -55,6 +76,7 @@ def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ
     bare = min(_bare_step_time(twin, steps) for _ in range(repeats))
     timestep = float(twin.model.opt.timestep)
     return {
+        **_recording_overhead(control_rate_hz, controller, repeats),
         "bare_step_us": bare * 1e6,
         "closed_loop_step_us": closed * 1e6,
         "ratio": closed / bare,

@@ -111,6 +111,9 @@ def print_bench(result: dict[str, Any]) -> None:
         ("ratio", f"{result['ratio']:.2f}x"),
         ("real-time factor", f"{result['realtime_factor']:.1f}x"),
         ("steps per measurement", str(result["steps"])),
+        ("headless p2p-sync run", f"{result['headless_run_s'] * 1e3:.1f} ms"),
+        ("+ writing its Rerun recording", f"{result['recording_s'] * 1e3:.1f} ms "
+                                          f"({100 * result['recording_overhead']:.0f} %)"),
         ("integrator, timestep", f"{result['integrator']}, {result['timestep_s']:g} s"),
     ])
 

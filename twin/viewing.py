@@ -25,6 +25,8 @@ __all__ = ["YAW_GAIN", "write_recording"]
 
 YAW_GAIN = 1000.0
 """How much the 3D scene exaggerates the yaw (it is micro-radians)."""
+BALLBAR_GAIN = 2e4
+"""Radius-error amplification of the ballbar plot: 1 µm draws as 2 cm (Fig. 7 style)."""
 TIMELINE = "time"
 
 _GROUPS = {
@@ -77,6 +79,27 @@ def _send_scene(rec: rr.RecordingStream, prefix: str, run: RunResult, yaw_gain: 
                         translation=np.column_stack([zeros, y, zeros + 0.04])))
 
 
+def _send_ballbar(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
+    """The tool point's radius error, amplified, around the reference circle (2D)."""
+    from .metrics import tool_point
+
+    scenario, recording = run.scenario, run.recording
+    cx, cy = scenario.center
+    ref = recording.reference
+    moving = (recording.time >= ref.motion_start) & (recording.time <= ref.motion_end)
+    tool = tool_point(recording.position[moving], run.params.L_b)
+    dx, dy = tool[:, 0] - cx, tool[:, 1] - cy
+    r = np.hypot(dx, dy)
+    drawn = scenario.radius + BALLBAR_GAIN * (r - scenario.radius)
+    path = np.column_stack([drawn * dx / r, drawn * dy / r])
+    rec.log(f"{prefix}/ballbar/path", rr.LineStrips2D([path], radii=[0.0005]), static=True)
+    angle = np.linspace(0.0, 2.0 * math.pi, 721)
+    circle = scenario.radius * np.column_stack([np.cos(angle), np.sin(angle)])
+    rec.log(f"{prefix}/ballbar/reference", rr.LineStrips2D([circle], radii=[0.0002],
+                                                           colors=[[160, 160, 160]]),
+            static=True)
+
+
 def _series(run: RunResult) -> dict[str, dict[str, np.ndarray]]:
     recording = run.recording
     error = recording.tracking_error * 1e6
@@ -101,10 +124,14 @@ def _send_series(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
                             recording=rec)
 
 
-def _layout(prefixes: Sequence[str], name: str) -> rrb.Horizontal:
+def _layout(prefixes: Sequence[str], name: str, ballbar: bool) -> rrb.Horizontal:
     """3D scenes on the left, one plot per signal group (runs overlaid) on the right."""
     scenes = [rrb.Spatial3DView(origin=f"/{p}/scene", name=f"{p}: gantry (yaw x{YAW_GAIN:g})")
               for p in prefixes]
+    if ballbar:
+        scenes.append(rrb.Spatial2DView(
+            origin="/", name=f"ballbar: radius error x{BALLBAR_GAIN:g}",
+            contents=[f"+ /{p}/ballbar/**" for p in prefixes]))
     plots = [rrb.TimeSeriesView(origin="/", name=title,
                                 contents=[f"+ /{p}/{group}/**" for p in prefixes])
              for group, (title, _) in _GROUPS.items()]
@@ -112,12 +139,15 @@ def _layout(prefixes: Sequence[str], name: str) -> rrb.Horizontal:
                           name=name)
 
 
-def _blueprint(prefixes: Sequence[str]) -> rrb.Blueprint:
+def _blueprint(prefixes: Sequence[str], ballbar: Sequence[bool]) -> rrb.Blueprint:
     """One tab per scenario when prefixes are "scenario/controller"."""
     groups: dict[str, list[str]] = {}
-    for prefix in prefixes:
-        groups.setdefault(prefix.rpartition("/")[0], []).append(prefix)
-    tabs = [_layout(members, name or "run") for name, members in groups.items()]
+    circles: dict[str, bool] = {}
+    for prefix, is_ballbar in zip(prefixes, ballbar, strict=True):
+        group = prefix.rpartition("/")[0]
+        groups.setdefault(group, []).append(prefix)
+        circles[group] = circles.get(group, False) or is_ballbar
+    tabs = [_layout(members, name or "run", circles[name]) for name, members in groups.items()]
     root = tabs[0] if len(tabs) == 1 else rrb.Tabs(*tabs)
     return rrb.Blueprint(root, collapse_panels=True)
 
@@ -141,13 +171,16 @@ def write_recording(path: str | pathlib.Path, runs: Sequence[RunResult],
         raise ValueError("a recording needs runs with distinct names")
     pathlib.Path(path).write_bytes(b"")  # fail here, clearly: the SDK only warns
     rec = rr.RecordingStream("gantry-twin", recording_id=f"gantry-twin-{prefixes[0]}")
-    rec.save(str(path), default_blueprint=_blueprint(prefixes))
+    ballbar = [run.scenario.kind == "ballbar" for run in runs]
+    rec.save(str(path), default_blueprint=_blueprint(prefixes, ballbar))
     try:
         for prefix, run in zip(prefixes, runs, strict=True):
             _log_machine(rec, prefix, run.params)
             if run.recording.ticks:
                 _send_scene(rec, prefix, run, yaw_gain)
                 _send_series(rec, prefix, run)
+            if run.scenario.kind == "ballbar" and run.recording.ticks > 1:
+                _send_ballbar(rec, prefix, run)
     finally:
         rec.flush()
         rec.disconnect()
