@@ -210,7 +210,7 @@ def y_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
     signals = Signals.from_recording(recording, bench.rail_spacing)
     rows = _rows(signals, program, ["cruise"], (2,), bench.settle, moving=(2,))
     v = signals.velocity[rows, 2]
-    fit = least_squares({"c_cy": np.sign(v), "c_y": v}, signals.force[rows, 2])
+    fit = least_squares({"c_cy": np.sign(v), "c_y": v}, signals.force[rows, 2], plot="c_y")
     return _result(name, bench, program, {"Fy": fit},
                    {"c_cy": fit.estimate("c_cy", name), "c_y": fit.estimate("c_y", name)},
                    recording)
@@ -228,7 +228,8 @@ def x_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
     fits, estimates = {}, {}
     for axis, (coulomb, viscous) in enumerate((("c_c1", "c_g1"), ("c_c2", "c_g2"))):
         v = signals.velocity[rows, axis]
-        fit = least_squares({coulomb: np.sign(v), viscous: v}, signals.force[rows, axis])
+        fit = least_squares({coulomb: np.sign(v), viscous: v}, signals.force[rows, axis],
+                            plot=viscous)
         fits[f"F{axis + 1}"] = fit
         estimates[coulomb] = fit.estimate(coulomb, name)
         estimates[viscous] = fit.estimate(viscous, name)

@@ -34,6 +34,8 @@ class Fit:
     Attributes:
       names: one per column of A. values, std_errors: per column.
       residual_rms: RMS of b - A x, in the units of b. samples: rows of A.
+      regressor: the column to plot the fit against (``names[plot]``).
+      target, prediction: b and A x, for plotting the fit.
     """
 
     names: tuple[str, ...]
@@ -41,6 +43,10 @@ class Fit:
     std_errors: np.ndarray
     residual_rms: float
     samples: int
+    regressor: np.ndarray = dataclasses.field(repr=False, default_factory=lambda: np.zeros(0))
+    target: np.ndarray = dataclasses.field(repr=False, default_factory=lambda: np.zeros(0))
+    prediction: np.ndarray = dataclasses.field(repr=False, default_factory=lambda: np.zeros(0))
+    plot: int = 0
 
     def __getitem__(self, name: str) -> float:
         return float(self.values[self.names.index(name)])
@@ -52,8 +58,11 @@ class Fit:
                         abs(scale) * float(self.std_errors[index]), source)
 
 
-def least_squares(columns: Mapping[str, np.ndarray], target: np.ndarray) -> Fit:
+def least_squares(columns: Mapping[str, np.ndarray], target: np.ndarray,
+                  plot: str | None = None) -> Fit:
     """Fits ``target`` as a linear combination of ``columns`` (name -> regressor).
+
+    ``plot`` names the column a plot of the fit uses as abscissa (the first by default).
 
     Raises:
       ValueError: fewer samples than unknowns, or collinear regressors.
@@ -74,7 +83,9 @@ def least_squares(columns: Mapping[str, np.ndarray], target: np.ndarray) -> Fit:
     residual = b - a @ x
     sigma2 = float(residual @ residual) / (n - p)
     covariance = sigma2 * np.linalg.inv(a.T @ a)
-    return Fit(names, x, np.sqrt(np.diag(covariance)), math.sqrt(float(np.mean(residual**2))), n)
+    index = names.index(plot) if plot is not None else 0
+    return Fit(names, x, np.sqrt(np.diag(covariance)), math.sqrt(float(np.mean(residual**2))), n,
+               regressor=a[:, index], target=b, prediction=a @ x, plot=index)
 
 
 def combine(values: Sequence[Estimate], weights: Sequence[float], source: str) -> Estimate:

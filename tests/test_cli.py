@@ -125,12 +125,6 @@ def test_bench_reports_the_ratio(tmp_path: pathlib.Path) -> None:
         payload["recording_s"] / payload["headless_run_s"])
 
 
-def test_demo_prints_the_claims_table(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["demo"]) == 0
-    out = capsys.readouterr().out
-    assert "ballbar maximum radius error" in out and "more than 50 % lower" in out
-
-
 def test_compare_prints_gains_and_writes_the_schema(tmp_path: pathlib.Path,
                                                     capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "cmp.json"

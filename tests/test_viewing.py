@@ -89,6 +89,29 @@ def test_a_faulted_run_still_leaves_a_readable_recording(tmp_path: pathlib.Path)
     assert _chunks(path)["/independent/errors/X1"] == 1234
 
 
+def test_demo_prints_both_tables_and_records_every_view(
+        tmp_path: pathlib.Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert main(["demo"]) == 0
+    out = capsys.readouterr().out
+    assert "ballbar maximum radius error" in out and "more than 50 % lower" in out
+    assert "identified" in out and "eq. (21)" in out and "rerun demo.rrd" in out
+    path = tmp_path / "demo.rrd"
+    _verify(path)
+    rows = _chunks(path)
+    for scenario in ("p2p-sync", "p2p-diagonal", "ballbar"):
+        for controller in ("independent", "decoupled"):
+            assert f"/{scenario}/{controller}/errors/X1" in rows
+            assert f"/{scenario}/{controller}/scene/crossarm" in rows
+    out = subprocess.run([RERUN, "rrd", "print", str(path)], capture_output=True, text=True,
+                         check=True).stdout
+    assert "/ballbar/decoupled/ballbar/path" in out
+    for fit in ("1/Fy", "3/F1", "5/torque", "6/torque", "7/torque", "4/F1_F2", "2/torque"):
+        assert f"/identification/{fit}/measured" in out, fit
+    assert "/identification/table" in out
+
+
 def test_unwritable_recording_path_exits_2(tmp_path: pathlib.Path,
                                            capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", "p2p-sync", "--rrd", str(tmp_path / "no" / "x.rrd")]) == 2

@@ -61,14 +61,16 @@ def _write_json(path: str, payload: dict[str, Any]) -> None:
         raise InputError(f"cannot write {path}: {error.strerror}") from None
 
 
-def _write_rrd(path: str | None, runs: Sequence[Any], by_scenario: bool = False) -> None:
+def _write_rrd(path: str | None, runs: Sequence[Any], by_scenario: bool = False,
+               campaign: Any = None, identified: dict[str, Any] | None = None) -> None:
     """A Rerun recording of ``runs`` (nothing when ``path`` is None)."""
     if path is None:
         return
     from .viewing import write_recording
 
+    table = report.identification_markdown(identified) if identified else ""
     try:
-        write_recording(path, runs, by_scenario=by_scenario)
+        write_recording(path, runs, by_scenario=by_scenario, campaign=campaign, table=table)
     except (OSError, RuntimeError) as error:
         raise InputError(f"cannot write {path}: {error}") from None
     print(f"wrote {path}; open it with: rerun {path}")
@@ -152,14 +154,21 @@ def _cmd_gains(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    from gantry_twin.identification import comparison
+
     from .paper import claims_table, run_experiments
 
     print("gantry-twin demo: the paper's three experiments on the Table I twin, "
           "decoupling against independent-axis control")
     runs = run_experiments()
     report.print_claims(claims_table(runs))
+    print("\nthe paper's identification campaign on the same twin:")
+    campaign = _identify(TABLE_I)
+    identified = comparison(campaign, TABLE_I)
+    report.print_identification(identified)
     _write_rrd("demo.rrd", [by_controller[name] for by_controller in runs.values()
-                            for name in ("independent", "decoupled")], by_scenario=True)
+                            for name in ("independent", "decoupled")], by_scenario=True,
+               campaign=campaign, identified=identified)
     return _faulted([run for by_controller in runs.values() for run in by_controller.values()])
 
 
@@ -194,6 +203,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         report.print_sysid(result["sysid"])
     if args.json is not None:
         _write_json(args.json, result)
+    _write_rrd(args.rrd, [], campaign=campaign, identified=result)
     if args.save_params is not None:
         try:
             save_parameters(campaign.identified, args.save_params)
@@ -336,6 +346,7 @@ def _parser() -> _Parser:
                         _cmd_identify, json_help="write true against identified")
     identify.add_argument("--save-params", metavar="OUT.toml",
                           help="write the identified parameter set")
+    identify.add_argument("--rrd", metavar="OUT.rrd", help="write the fits as a Rerun recording")
     identify.add_argument("--sysid", action="store_true",
                           help="also fit the MJCF with mujoco.sysid and report it beside")
 

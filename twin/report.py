@@ -9,6 +9,7 @@ from gantry_twin.controllers import Controller
 
 __all__ = [
     "format_value",
+    "identification_markdown",
     "print_bench",
     "print_claims",
     "print_comparison",
@@ -166,3 +167,14 @@ def print_sysid(result: dict[str, Any]) -> None:
     print_table(rows, header=("quantity", "true", "sysid start", "sysid", "error",
                               "paper procedure", "error"))
     print(f"  {result['iterations']} iterations, {result['wall_time_s']:.0f} s")
+
+
+def identification_markdown(result: dict[str, Any]) -> str:
+    """The identify table as Markdown, for the recording's text view."""
+    lines = ["| parameter | true | identified | error | std error | from |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for key, row in {**result["parameters"], **result["measured"]}.items():
+        lines.append(f"| {key} | {row['true']:.6g} | {row['identified']:.6g} | "
+                     f"{_relative(row['rel_error'])} | {row['std_error']:.2g} | "
+                     f"{row['source']} |")
+    return "\n".join(lines) + "\n"

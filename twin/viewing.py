@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import pathlib
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -100,6 +101,50 @@ def _send_ballbar(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
             static=True)
 
 
+_X_LABELS = {"c_y": "Y velocity (m/s)", "c_g1": "X1 velocity (m/s)",
+             "c_g2": "X2 velocity (m/s)", "k_b": "yaw (rad)", "c_b": "yaw rate (rad/s)",
+             "J_theta": "yaw acceleration (rad/s²)", "M": "X acceleration (m/s²)",
+             "M12": "X acceleration (m/s²)", "m_h": "Y acceleration (m/s²)",
+             "m_h d": "Y acceleration (m/s²)"}
+
+
+def _fit_views(campaign: Any) -> list[tuple[str, str]]:
+    """(entity path, view title) of every identification fit."""
+    views = []
+    for experiment in campaign.experiments:
+        number = experiment.name.split(":")[0]
+        for fit_name, fit in experiment.fits.items():
+            x_name = fit.names[fit.plot]
+            unit = "N m" if fit_name == "torque" else "N"
+            views.append((f"identification/{number}/{fit_name.replace('+', '_')}",
+                          f"{experiment.name}: {fit_name} ({unit}) against "
+                          f"{_X_LABELS.get(x_name, x_name)}"))
+    return views
+
+
+def _send_identification(rec: rr.RecordingStream, campaign: Any, table: str) -> None:
+    """Each fit as measured points and fitted line, axes scaled to ±1 (scales in the view)."""
+    paths = iter(_fit_views(campaign))
+    for experiment in campaign.experiments:
+        for fit in experiment.fits.values():
+            path, _ = next(paths)
+            x, y, model = fit.regressor, fit.target, fit.prediction
+            xs, ys = float(np.max(np.abs(x))) or 1.0, float(np.max(np.abs(y))) or 1.0
+            step = max(1, len(x) // 4000)
+            # 2D views draw +y downwards: flip so that up is positive.
+            points = np.column_stack([x[::step] / xs, -y[::step] / ys])
+            order = np.argsort(x)
+            line = np.column_stack([x[order] / xs, -model[order] / ys])
+            rec.log(f"{path}/measured", rr.Points2D(points, radii=0.004), static=True)
+            rec.log(f"{path}/fit", rr.LineStrips2D([line], radii=0.003,
+                                                   colors=[[217, 80, 51]]), static=True)
+            rec.log(f"{path}/scale", rr.TextDocument(
+                f"x: 1 = {xs:.4g}, y: 1 = {ys:.4g}; {fit.samples} samples, residual RMS "
+                f"{fit.residual_rms:.3g}"), static=True)
+    rec.log("identification/table", rr.TextDocument(table, media_type="text/markdown"),
+            static=True)
+
+
 def _series(run: RunResult) -> dict[str, dict[str, np.ndarray]]:
     recording = run.recording
     error = recording.tracking_error * 1e6
@@ -139,7 +184,16 @@ def _layout(prefixes: Sequence[str], name: str, ballbar: bool) -> rrb.Horizontal
                           name=name)
 
 
-def _blueprint(prefixes: Sequence[str], ballbar: Sequence[bool]) -> rrb.Blueprint:
+def _identification_tab(campaign: Any) -> rrb.Container:
+    views = [rrb.Spatial2DView(origin=f"/{path}", name=title)
+             for path, title in _fit_views(campaign)]
+    return rrb.Horizontal(rrb.Grid(*views), rrb.TextDocumentView(
+        origin="/identification/table", name="identified against true"),
+        column_shares=[3, 2], name="identification")
+
+
+def _blueprint(prefixes: Sequence[str], ballbar: Sequence[bool],
+               campaign: Any = None) -> rrb.Blueprint:
     """One tab per scenario when prefixes are "scenario/controller"."""
     groups: dict[str, list[str]] = {}
     circles: dict[str, bool] = {}
@@ -148,17 +202,22 @@ def _blueprint(prefixes: Sequence[str], ballbar: Sequence[bool]) -> rrb.Blueprin
         groups.setdefault(group, []).append(prefix)
         circles[group] = circles.get(group, False) or is_ballbar
     tabs = [_layout(members, name or "run", circles[name]) for name, members in groups.items()]
+    if campaign is not None:
+        tabs.append(_identification_tab(campaign))
     root = tabs[0] if len(tabs) == 1 else rrb.Tabs(*tabs)
     return rrb.Blueprint(root, collapse_panels=True)
 
 
 def write_recording(path: str | pathlib.Path, runs: Sequence[RunResult],
-                    yaw_gain: float = YAW_GAIN, by_scenario: bool = False) -> None:
+                    yaw_gain: float = YAW_GAIN, by_scenario: bool = False,
+                    campaign: Any = None, table: str = "") -> None:
     """Writes ``runs`` as a Rerun .rrd file, one entity prefix per run.
 
     The prefix is the controller's name, or "scenario/controller" with
     ``by_scenario`` (one blueprint tab per scenario). The file is complete when
     this returns, also for a run that faulted (it holds the data up to the fault).
+    With an identification ``campaign`` (and its markdown ``table``), each
+    experiment's fits are added in a tab of their own.
 
     Raises:
       OSError: the file cannot be written.
@@ -167,12 +226,13 @@ def write_recording(path: str | pathlib.Path, runs: Sequence[RunResult],
         raise ValueError(f"yaw gain must be > 0, got {yaw_gain!r}")
     prefixes = [f"{r.scenario.name}/{r.controller.name}" if by_scenario else r.controller.name
                 for r in runs]
-    if not runs or len(set(prefixes)) != len(prefixes):
+    if (not runs and campaign is None) or len(set(prefixes)) != len(prefixes):
         raise ValueError("a recording needs runs with distinct names")
     pathlib.Path(path).write_bytes(b"")  # fail here, clearly: the SDK only warns
-    rec = rr.RecordingStream("gantry-twin", recording_id=f"gantry-twin-{prefixes[0]}")
+    name = prefixes[0] if prefixes else "identification"
+    rec = rr.RecordingStream("gantry-twin", recording_id=f"gantry-twin-{name}")
     ballbar = [run.scenario.kind == "ballbar" for run in runs]
-    rec.save(str(path), default_blueprint=_blueprint(prefixes, ballbar))
+    rec.save(str(path), default_blueprint=_blueprint(prefixes, ballbar, campaign))
     try:
         for prefix, run in zip(prefixes, runs, strict=True):
             _log_machine(rec, prefix, run.params)
@@ -181,6 +241,8 @@ def write_recording(path: str | pathlib.Path, runs: Sequence[RunResult],
                 _send_series(rec, prefix, run)
             if run.scenario.kind == "ballbar" and run.recording.ticks > 1:
                 _send_ballbar(rec, prefix, run)
+        if campaign is not None:
+            _send_identification(rec, campaign, table)
     finally:
         rec.flush()
         rec.disconnect()
