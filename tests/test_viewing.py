@@ -117,3 +117,16 @@ def test_unwritable_recording_path_exits_2(tmp_path: pathlib.Path,
     assert main(["run", "p2p-sync", "--rrd", str(tmp_path / "no" / "x.rrd")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "cannot write" in err
+
+
+def test_report_writes_the_figures_and_the_index(tmp_path: pathlib.Path) -> None:
+    out = tmp_path / "report"
+    assert main(["report", "--out", str(out)]) == 0
+    names = {"fig3_model_vs_twin.png", "fig5_p2p-sync.png", "fig6_p2p-diagonal.png",
+             "fig7_ballbar.png"}
+    for name in names:
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    page = (out / "index.html").read_text()
+    for name in names:
+        assert f'src="{name}"' in page
+    assert "The paper's claims" in page and "Identified against true" in page

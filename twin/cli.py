@@ -253,6 +253,28 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from gantry_twin.identification import comparison
+    from gantry_twin.identification.validation import validate_model
+
+    from .figures import write_report
+    from .paper import claims_table, run_experiments
+
+    params = _params(args.params)
+    runs = run_experiments(params)
+    campaign = _identify(params)
+    identified = comparison(campaign, params)
+    validation = validate_model(params, campaign.identified, controllers=("independent",))
+    try:
+        files = write_report(pathlib.Path(args.out), runs, claims_table(runs), validation,
+                             identified)
+    except OSError as error:
+        raise InputError(f"cannot write {args.out}: {error.strerror}") from None
+    for path in files:
+        print(f"wrote {path}")
+    return 0
+
+
 def _cmd_model(args: argparse.Namespace) -> int:
     from .build import write_xml
 
@@ -352,6 +374,10 @@ def _parser() -> _Parser:
 
     _command(sub, "validate", "the simplified model against the twin (Fig. 3)", _cmd_validate,
              model=True, json_help="write the comparison as JSON")
+    report_cmd = _command(sub, "report", "the paper's figures as PNG files and an index page",
+                          _cmd_report)
+    report_cmd.add_argument("--out", metavar="DIR", default="report",
+                            help="folder to write (default: report)")
     model = _command(sub, "model", "write the twin as a standalone MJCF file", _cmd_model)
     model.add_argument("--xml", metavar="OUT.xml", required=True, help="file to write")
     _command(sub, "verify", "measure the twin against the analytic model", _cmd_verify,

@@ -1,0 +1,124 @@
+"""``gantry-twin report``: the paper's figures (3, 5, 6, 7) as PNG files and an index page.
+
+Matplotlib with the Agg backend: no display needed.
+"""
+
+from __future__ import annotations
+
+import html
+import pathlib
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from .metrics import tool_point
+from .session import RunResult
+
+__all__ = ["write_report"]
+
+_COLORS = {"independent": "#d95f02", "decoupled": "#1b9e77", "twin": "#1b9e77",
+           "model": "#7570b3"}
+
+
+def _errors_figure(path: pathlib.Path, title: str,
+                   series: dict[str, tuple[np.ndarray, dict[str, np.ndarray]]]) -> None:
+    """Four panels: X1, X2, Y errors and the synchronisation error, µm; forces if given."""
+    keys = ["X1", "X2", "Y", "sync", *(["F1", "F2"] if "F1" in next(iter(series.values()))[1]
+                                      else [])]
+    fig, axes = plt.subplots(len(keys), 1, figsize=(8, 1.9 * len(keys)), sharex=True)
+    for ax, key in zip(axes, keys, strict=True):
+        for label, (time, signals) in series.items():
+            ax.plot(time, signals[key], lw=0.9, label=label, color=_COLORS.get(label))
+        unit = "N" if key.startswith("F") else "µm"
+        name = {"sync": "X1 - X2 error"}.get(key, f"{key} {'force' if unit == 'N' else 'error'}")
+        ax.set_ylabel(f"{name} ({unit})")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right")
+    axes[0].set_title(title)
+    axes[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _run_series(run: RunResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    rec = run.recording
+    error = rec.tracking_error * 1e6
+    ref = rec.reference.position[: rec.ticks]
+    return rec.time, {"X1": error[:, 0], "X2": error[:, 1], "Y": error[:, 2],
+                      "sync": (rec.sync_error - (ref[:, 0] - ref[:, 1])) * 1e6,
+                      "F1": rec.force[:, 0], "F2": rec.force[:, 1]}
+
+
+def _ballbar_figure(path: pathlib.Path, runs: list[RunResult], gain: float = 1e5) -> None:
+    """Fig. 7: the radius error, amplified, around the reference circle, per controller."""
+    fig, axes = plt.subplots(1, len(runs), subplot_kw={"projection": "polar"},
+                             figsize=(5 * len(runs), 5))
+    for ax, run in zip(np.atleast_1d(axes), runs, strict=True):
+        scenario, rec = run.scenario, run.recording
+        moving = (rec.time >= rec.reference.motion_start) & (rec.time <= rec.reference.motion_end)
+        tool = tool_point(rec.position[moving], run.params.L_b)
+        dx, dy = tool[:, 0] - scenario.center[0], tool[:, 1] - scenario.center[1]
+        r = np.hypot(dx, dy)
+        angle = np.arctan2(dy, dx)
+        ax.plot(np.linspace(0, 2 * np.pi, 361), np.full(361, scenario.radius * 1e3), "k-.",
+                lw=0.8, label="reference")
+        ax.plot(angle, (scenario.radius + gain * (r - scenario.radius)) * 1e3, lw=0.8,
+                color=_COLORS.get(run.controller.name), label=run.controller.name)
+        ax.set_title(f"{run.controller.name}: max |r - R| = "
+                     f"{1e6 * run.metrics['max_radius_error_m']:.2f} µm", fontsize=10)
+        ax.set_rticks([])
+    fig.suptitle(f"Fig. 7 ballbar, radius error x{gain:g} (mm scale)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _table_html(rows: list[list[str]], header: list[str]) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>"
+                   for row in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def write_report(out: pathlib.Path, runs: dict[str, dict[str, RunResult]],
+                 claims: list[dict[str, Any]], validation: dict[str, Any],
+                 identified: dict[str, Any]) -> list[pathlib.Path]:
+    """Writes fig3/fig5/fig6/fig7 PNGs and index.html into ``out``; returns the files."""
+    out.mkdir(parents=True, exist_ok=True)
+    v = validation["independent"]["series"]
+    _errors_figure(out / "fig3_model_vs_twin.png",
+                   "Fig. 3: simplified model against the twin, independent control, diagonal",
+                   {"twin": (v["time"], v["twin"]), "model": (v["time"], v["model"])})
+    for number, scenario in (("5", "p2p-sync"), ("6", "p2p-diagonal")):
+        pair = runs[scenario]
+        _errors_figure(out / f"fig{number}_{scenario}.png",
+                       f"Fig. {number}: {scenario}, independent against decoupled",
+                       {name: _run_series(pair[name]) for name in ("independent", "decoupled")})
+    _ballbar_figure(out / "fig7_ballbar.png",
+                    [runs["ballbar"][name] for name in ("independent", "decoupled")])
+    claim_rows = [[c["claim"], c["paper"], f"{c['values']['independent']:.4g}",
+                   f"{c['values']['decoupled']:.4g}",
+                   "n/a" if c["reduction_vs_independent"] is None
+                   else f"{100 * c['reduction_vs_independent']:+.1f} %"] for c in claims]
+    id_rows = [[k, f"{r['true']:.6g}", f"{r['identified']:.6g}",
+                "n/a" if r["rel_error"] is None else f"{100 * r['rel_error']:+.3f} %",
+                r["source"]] for k, r in identified["parameters"].items()]
+    images = "".join(f'<h2>{html.escape(p.stem)}</h2><img src="{p.name}" width="800">'
+                     for p in sorted(out.glob("fig*.png")))
+    page = ("<!doctype html><meta charset='utf-8'><title>gantry-twin report</title>"
+            "<style>body{font-family:sans-serif;max-width:900px;margin:auto}"
+            "td,th{border:1px solid #ccc;padding:2px 6px}table{border-collapse:collapse}</style>"
+            "<h1>gantry-twin report</h1><p>Produced by <code>gantry-twin report</code> on the "
+            "Table I twin.</p><h2>The paper's claims</h2>"
+            + _table_html(claim_rows, ["claim", "paper", "independent", "decoupled",
+                                       "reduction"])
+            + "<h2>Identified against true</h2>"
+            + _table_html(id_rows, ["parameter", "true", "identified", "error", "from"])
+            + images)
+    (out / "index.html").write_text(page, encoding="utf-8")
+    return [*sorted(out.glob("fig*.png")), out / "index.html"]
