@@ -169,11 +169,13 @@ def test_identify_cli_round_trips_the_parameters(tmp_path: pathlib.Path,
     assert identified.m_h == pytest.approx(payload["parameters"]["m_h"]["identified"])
     text = capsys.readouterr().out
     assert "eq. (21)" in text and "std error" in text
+    overlay = tmp_path / "validate.rrd"
     for command in (["run", "p2p-sync", "--params", str(saved)],
                     ["compare", "p2p-sync", "--model-params", str(saved)],
-                    ["validate", "--model-params", str(saved)]):
+                    ["validate", "--model-params", str(saved), "--rrd", str(overlay)]):
         assert main(command) == 0, command
     assert "NRMS difference" in capsys.readouterr().out
+    assert overlay.stat().st_size > 100_000
 
 
 def test_identify_rejects_a_bad_params_file(tmp_path: pathlib.Path,

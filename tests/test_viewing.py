@@ -65,6 +65,19 @@ def test_ballbar_recording_has_the_polar_view(tmp_path: pathlib.Path) -> None:
         assert f"/{controller}/ballbar/reference" in out
 
 
+def test_the_gantry_moves_in_the_3d_scene(tmp_path: pathlib.Path) -> None:
+    import rerun.chunk as chunk
+
+    path = tmp_path / "run.rrd"
+    assert main(["run", "p2p-sync", "--rrd", str(path)]) == 0
+    poses = [c.to_record_batch() for c in chunk.RrdReader(path).stream()
+             if c.entity_path == "/independent/scene/crossarm" and not c.is_static]
+    translation = [row[0] for batch in poses
+                   for row in batch.column("Transform3D:translation").to_pylist()]
+    assert translation[0][0] == pytest.approx(-0.2, abs=1e-6)  # X from -0.2 m ...
+    assert translation[-1][0] == pytest.approx(0.2, abs=1e-6)  # ... to +0.2 m
+
+
 def test_a_faulted_run_still_leaves_a_readable_recording(tmp_path: pathlib.Path) -> None:
     class Failing(IndependentAxis):
         calls = 0

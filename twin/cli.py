@@ -131,9 +131,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
-    from .paper import claims_table, run_experiments
+    from .paper import claims_table
 
-    runs = run_experiments(_params(args.params), _model(args))
+    runs = _experiments(_params(args.params), _model(args))
     rows = claims_table(runs)
     report.print_claims(rows)
     if args.json is not None:
@@ -156,11 +156,11 @@ def _cmd_gains(args: argparse.Namespace) -> int:
 def _cmd_demo(args: argparse.Namespace) -> int:
     from gantry_twin.identification import comparison
 
-    from .paper import claims_table, run_experiments
+    from .paper import claims_table
 
     print("gantry-twin demo: the paper's three experiments on the Table I twin, "
           "decoupling against independent-axis control")
-    runs = run_experiments()
+    runs = _experiments(TABLE_I)
     report.print_claims(claims_table(runs))
     print("\nthe paper's identification campaign on the same twin:")
     campaign = _identify(TABLE_I)
@@ -172,22 +172,36 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return _faulted([run for by_controller in runs.values() for run in by_controller.values()])
 
 
-def _identify(params: GantryParameters) -> Any:
-    """Runs the campaign with a progress bar on stderr."""
+def _with_progress(total: int, description: str, unit: str, work: Any) -> Any:
+    """Runs ``work(progress)`` under a progress bar on stderr; ``progress(name)`` ticks it."""
     from tqdm import tqdm
 
+    with tqdm(total=total, desc=description, unit=unit, file=sys.stderr, leave=True) as bar:
+        def done(name: str) -> None:
+            bar.set_postfix_str(name)
+            bar.update()
+
+        return work(done)
+
+
+def _identify(params: GantryParameters) -> Any:
+    """Runs the campaign with a progress bar on stderr."""
     from gantry_twin.identification import EXPERIMENTS, Bench, run_campaign
 
     from .machine import GantryTwin
 
     bench = Bench(GantryTwin(params), params.L_b, params.L_h)
-    with tqdm(total=len(EXPERIMENTS), desc="identification", unit="experiment",
-              file=sys.stderr, leave=True) as bar:
-        def done(name: str) -> None:
-            bar.set_postfix_str(name)
-            bar.update()
+    return _with_progress(len(EXPERIMENTS), "identification", "experiment",
+                          lambda done: run_campaign(bench, progress=done))
 
-        return run_campaign(bench, progress=done)
+
+def _experiments(params: GantryParameters, model: GantryParameters | None = None) -> Any:
+    """The paper's three experiments with every controller, under a progress bar."""
+    from .paper import CLAIMS, CONTROLLERS, run_experiments
+
+    total = len({claim.scenario for claim in CLAIMS}) * len(CONTROLLERS)
+    return _with_progress(total, "experiments", "run",
+                          lambda done: run_experiments(params, model, progress=done))
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
@@ -250,6 +264,14 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     if args.json is not None:
         _write_json(args.json, {name: {k: v for k, v in entry.items() if k != "series"}
                                 for name, entry in result.items()})
+    if args.rrd is not None:
+        from .viewing import write_validation
+
+        try:
+            write_validation(args.rrd, result)
+        except OSError as error:
+            raise InputError(f"cannot write {args.rrd}: {error.strerror}") from None
+        print(f"wrote {args.rrd}; open it with: rerun {args.rrd}")
     return 0
 
 
@@ -258,10 +280,10 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from gantry_twin.identification.validation import validate_model
 
     from .figures import write_report
-    from .paper import claims_table, run_experiments
+    from .paper import claims_table
 
     params = _params(args.params)
-    runs = run_experiments(params)
+    runs = _experiments(params)
     campaign = _identify(params)
     identified = comparison(campaign, params)
     validation = validate_model(params, campaign.identified, controllers=("independent",))
@@ -372,8 +394,9 @@ def _parser() -> _Parser:
     identify.add_argument("--sysid", action="store_true",
                           help="also fit the MJCF with mujoco.sysid and report it beside")
 
-    _command(sub, "validate", "the simplified model against the twin (Fig. 3)", _cmd_validate,
-             model=True, json_help="write the comparison as JSON")
+    validate = _command(sub, "validate", "the simplified model against the twin (Fig. 3)",
+                        _cmd_validate, model=True, json_help="write the comparison as JSON")
+    validate.add_argument("--rrd", metavar="OUT.rrd", help="write the overlays as a recording")
     report_cmd = _command(sub, "report", "the paper's figures as PNG files and an index page",
                           _cmd_report)
     report_cmd.add_argument("--out", metavar="DIR", default="report",

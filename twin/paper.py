@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any
 
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth
@@ -12,7 +13,7 @@ from .compare import reduction
 from .scenarios import SCENARIOS
 from .session import RunResult, run_scenario
 
-__all__ = ["CLAIMS", "Claim", "claims_table", "run_experiments"]
+__all__ = ["CLAIMS", "CONTROLLERS", "Claim", "claims_table", "run_experiments"]
 
 CONTROLLERS = ("independent", "independent-pid", "decoupled")
 
@@ -55,13 +56,23 @@ CLAIMS = (
 
 def run_experiments(params: GantryParameters = TABLE_I,
                     model_params: GantryParameters | None = None,
-                    bandwidth: Bandwidth = DEFAULT_BANDWIDTH) -> dict[str, dict[str, RunResult]]:
-    """Every scenario the claims use, with every controller: {scenario: {controller: run}}."""
-    names = dict.fromkeys(claim.scenario for claim in CLAIMS)
-    return {name: {controller: run_scenario(SCENARIOS[name], controller, params=params,
-                                            model_params=model_params, bandwidth=bandwidth)
-                   for controller in CONTROLLERS}
-            for name in names}
+                    bandwidth: Bandwidth = DEFAULT_BANDWIDTH,
+                    progress: Callable[[str], None] | None = None
+                    ) -> dict[str, dict[str, RunResult]]:
+    """Every scenario the claims use, with every controller: {scenario: {controller: run}}.
+
+    ``progress`` is called with "scenario controller" after each run.
+    """
+    runs: dict[str, dict[str, RunResult]] = {}
+    for name in dict.fromkeys(claim.scenario for claim in CLAIMS):
+        runs[name] = {}
+        for controller in CONTROLLERS:
+            runs[name][controller] = run_scenario(SCENARIOS[name], controller, params=params,
+                                                  model_params=model_params,
+                                                  bandwidth=bandwidth)
+            if progress is not None:
+                progress(f"{name} {controller}")
+    return runs
 
 
 def claims_table(runs: dict[str, dict[str, RunResult]]) -> list[dict[str, Any]]:

@@ -22,7 +22,7 @@ from gantry_twin.models import GantryParameters
 
 from .session import RunResult
 
-__all__ = ["YAW_GAIN", "write_recording"]
+__all__ = ["BALLBAR_GAIN", "YAW_GAIN", "write_recording", "write_validation"]
 
 YAW_GAIN = 1000.0
 """How much the 3D scene exaggerates the yaw (it is micro-radians)."""
@@ -143,6 +143,30 @@ def _send_identification(rec: rr.RecordingStream, campaign: Any, table: str) -> 
                 f"{fit.residual_rms:.3g}"), static=True)
     rec.log("identification/table", rr.TextDocument(table, media_type="text/markdown"),
             static=True)
+
+
+def write_validation(path: str | pathlib.Path, validation: dict[str, Any]) -> None:
+    """Fig. 3 as a recording: twin and simplified-model errors overlaid, per controller (µm)."""
+    pathlib.Path(path).write_bytes(b"")
+    names = list(validation)
+    views = [rrb.TimeSeriesView(origin=f"/validate/{c}/{signal}", name=f"{c}: {signal} error (µm)")
+             for c in names for signal in ("X1", "X2", "Y", "sync")]
+    rec = rr.RecordingStream("gantry-twin", recording_id="gantry-twin-validate")
+    rec.save(str(path), default_blueprint=rrb.Blueprint(rrb.Grid(*views),
+                                                       collapse_panels=True))
+    try:
+        for controller, entry in validation.items():
+            series = entry["series"]
+            index = [rr.TimeColumn(TIMELINE, duration=series["time"])]
+            for source in ("twin", "model"):
+                for signal, values in series[source].items():
+                    entity = f"validate/{controller}/{signal}/{source}"
+                    rec.log(entity, rr.SeriesLines(names=source), static=True)
+                    rr.send_columns(entity, indexes=index, recording=rec,
+                                    columns=rr.Scalars.columns(scalars=1e6 * values))
+    finally:
+        rec.flush()
+        rec.disconnect()
 
 
 def _series(run: RunResult) -> dict[str, dict[str, np.ndarray]]:
