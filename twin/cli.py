@@ -62,15 +62,17 @@ def _write_json(path: str, payload: dict[str, Any]) -> None:
 
 
 def _write_rrd(path: str | None, runs: Sequence[Any], by_scenario: bool = False,
-               campaign: Any = None, identified: dict[str, Any] | None = None) -> None:
+               campaign: Any = None, identified: dict[str, Any] | None = None,
+               yaw_gain: float | None = None) -> None:
     """A Rerun recording of ``runs`` (nothing when ``path`` is None)."""
     if path is None:
         return
-    from .viewing import write_recording
+    from .viewing import YAW_GAIN, write_recording
 
     table = report.identification_markdown(identified) if identified else ""
     try:
-        write_recording(path, runs, by_scenario=by_scenario, campaign=campaign, table=table)
+        write_recording(path, runs, yaw_gain=yaw_gain or YAW_GAIN, by_scenario=by_scenario,
+                        campaign=campaign, table=table)
     except (OSError, RuntimeError) as error:
         raise InputError(f"cannot write {path}: {error}") from None
     print(f"wrote {path}; open it with: rerun {path}")
@@ -106,7 +108,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                         for key, value in result.metrics.items()])
     if args.json is not None:
         _write_json(args.json, result.as_json())
-    _write_rrd(args.rrd, [result])
+    _write_rrd(args.rrd, [result], yaw_gain=args.yaw_gain)
     return _faulted([result])
 
 
@@ -126,7 +128,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     report.print_comparison(comparison)
     if args.json is not None:
         _write_json(args.json, comparison.as_json())
-    _write_rrd(args.rrd, [comparison.baseline, comparison.candidate])
+    _write_rrd(args.rrd, [comparison.baseline, comparison.candidate], yaw_gain=args.yaw_gain)
     return _faulted([comparison.baseline, comparison.candidate])
 
 
@@ -343,6 +345,8 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     _add_machine_options(parser, model=True)
     parser.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     parser.add_argument("--rrd", metavar="OUT.rrd", help="write a Rerun recording")
+    parser.add_argument("--yaw-gain", type=_positive_float, default=None, metavar="K",
+                        help="exaggerate the yaw K times in the 3D scene (default 1000)")
     _add_rate(parser)
 
 
