@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import pathlib
 import re
 import shutil
@@ -19,13 +20,15 @@ from gantry_twin.twin.session import RunResult
 from gantry_twin.twin.viewing import write_recording
 
 RERUN = shutil.which("rerun", path=str(pathlib.Path(sys.executable).parent))
+# The rerun CLI treats CI runs as such (no analytics); only its file commands are used.
+ENV = {**os.environ, "CI": "true"}
 pytestmark = pytest.mark.skipif(RERUN is None, reason="the rerun CLI ships with rerun-sdk")
 
 
 def _chunks(path: pathlib.Path) -> dict[str, int]:
     """Time-indexed rows (scalars, poses) per entity path, from ``rerun rrd print``."""
     out = subprocess.run([RERUN, "rrd", "print", str(path)], capture_output=True, text=True,
-                         check=True).stdout
+                         check=True, env=ENV).stdout
     rows: dict[str, int] = {}
     pattern = r"with (\d+) rows .*? - (\S+) - data columns: \[([^\]]*)\]"
     for count, entity, columns in re.findall(pattern, out):
@@ -36,7 +39,8 @@ def _chunks(path: pathlib.Path) -> dict[str, int]:
 
 
 def _verify(path: pathlib.Path) -> None:
-    done = subprocess.run([RERUN, "rrd", "verify", str(path)], capture_output=True, text=True)
+    done = subprocess.run([RERUN, "rrd", "verify", str(path)], capture_output=True, text=True,
+                          env=ENV)
     assert done.returncode == 0, done.stderr
 
 
@@ -59,7 +63,7 @@ def test_ballbar_recording_has_the_polar_view(tmp_path: pathlib.Path) -> None:
     assert main(["compare", "ballbar", "--rrd", str(path)]) == 0
     _verify(path)
     out = subprocess.run([RERUN, "rrd", "print", str(path)], capture_output=True, text=True,
-                         check=True).stdout
+                         check=True, env=ENV).stdout
     for controller in ("independent", "decoupled"):
         assert f"/{controller}/ballbar/path - data columns: [LineStrips2D" in out
         assert f"/{controller}/ballbar/reference" in out
@@ -118,7 +122,7 @@ def test_demo_prints_both_tables_and_records_every_view(
             assert f"/{scenario}/{controller}/errors/X1" in rows
             assert f"/{scenario}/{controller}/scene/crossarm" in rows
     out = subprocess.run([RERUN, "rrd", "print", str(path)], capture_output=True, text=True,
-                         check=True).stdout
+                         check=True, env=ENV).stdout
     assert "/ballbar/decoupled/ballbar/path" in out
     for fit in ("1/Fy", "3/F1", "5/torque", "6/torque", "7/torque", "4/F1_F2", "2/torque"):
         assert f"/identification/{fit}/measured" in out, fit
