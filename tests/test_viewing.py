@@ -147,3 +147,22 @@ def test_report_writes_the_figures_and_the_index(tmp_path: pathlib.Path) -> None
     for name in names:
         assert f'src="{name}"' in page
     assert "The paper's claims" in page and "Identified against true" in page
+
+
+def test_spawn_opens_the_viewer_with_analytics_off(tmp_path: pathlib.Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    from gantry_twin.twin import viewing
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    launched = []
+    monkeypatch.setattr(viewing, "_launch",
+                        lambda command, **kwargs: launched.append((command, kwargs)))
+    assert main(["run", "p2p-sync", "--spawn"]) == 0
+    (command, kwargs), = launched
+    assert command[0] == RERUN and pathlib.Path(command[1]).is_file()
+    _verify(pathlib.Path(command[1]))
+    # The viewer's own view of its configuration: analytics disabled, user config untouched.
+    config = subprocess.run([RERUN, "analytics", "config"], capture_output=True, text=True,
+                            env=kwargs["env"], check=True).stdout
+    assert '"analytics_enabled": false' in config
+    assert kwargs["env"]["XDG_CONFIG_HOME"].startswith(str(tmp_path))

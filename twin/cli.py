@@ -61,21 +61,35 @@ def _write_json(path: str, payload: dict[str, Any]) -> None:
         raise InputError(f"cannot write {path}: {error.strerror}") from None
 
 
-def _write_rrd(path: str | None, runs: Sequence[Any], by_scenario: bool = False,
-               campaign: Any = None, identified: dict[str, Any] | None = None,
-               yaw_gain: float | None = None) -> None:
-    """A Rerun recording of ``runs`` (nothing when ``path`` is None)."""
+def _deliver(args: argparse.Namespace, write: Any) -> None:
+    """Writes a recording with ``write(path)`` to --rrd, and opens it with --spawn."""
+    from . import viewing
+
+    spawn = getattr(args, "spawn", False)
+    path = args.rrd or (str(viewing.scratch_recording()) if spawn else None)
     if path is None:
         return
+    try:
+        write(path)
+    except (OSError, RuntimeError) as error:
+        raise InputError(f"cannot write {path}: {error}") from None
+    if spawn:
+        viewing.spawn_viewer(path)
+        print(f"opened {path} in the Rerun viewer (its analytics off)")
+    else:
+        print(f"wrote {path}; open it with: rerun {path}")
+
+
+def _write_rrd(args: argparse.Namespace, runs: Sequence[Any], by_scenario: bool = False,
+               campaign: Any = None, identified: dict[str, Any] | None = None) -> None:
+    """A Rerun recording of ``runs`` (and of an identification campaign)."""
     from .viewing import YAW_GAIN, write_recording
 
     table = report.identification_markdown(identified) if identified else ""
-    try:
-        write_recording(path, runs, yaw_gain=yaw_gain or YAW_GAIN, by_scenario=by_scenario,
-                        campaign=campaign, table=table)
-    except (OSError, RuntimeError) as error:
-        raise InputError(f"cannot write {path}: {error}") from None
-    print(f"wrote {path}; open it with: rerun {path}")
+    gain = getattr(args, "yaw_gain", None) or YAW_GAIN
+    _deliver(args, lambda path: write_recording(path, runs, yaw_gain=gain,
+                                                by_scenario=by_scenario, campaign=campaign,
+                                                table=table))
 
 
 def _faulted(runs: Sequence[Any]) -> int:
@@ -108,7 +122,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                         for key, value in result.metrics.items()])
     if args.json is not None:
         _write_json(args.json, result.as_json())
-    _write_rrd(args.rrd, [result], yaw_gain=args.yaw_gain)
+    _write_rrd(args, [result])
     return _faulted([result])
 
 
@@ -128,7 +142,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     report.print_comparison(comparison)
     if args.json is not None:
         _write_json(args.json, comparison.as_json())
-    _write_rrd(args.rrd, [comparison.baseline, comparison.candidate], yaw_gain=args.yaw_gain)
+    _write_rrd(args, [comparison.baseline, comparison.candidate])
     return _faulted([comparison.baseline, comparison.candidate])
 
 
@@ -168,7 +182,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     campaign = _identify(TABLE_I)
     identified = comparison(campaign, TABLE_I)
     report.print_identification(identified)
-    _write_rrd("demo.rrd", [by_controller[name] for by_controller in runs.values()
+    _write_rrd(args, [by_controller[name] for by_controller in runs.values()
                             for name in ("independent", "decoupled")], by_scenario=True,
                campaign=campaign, identified=identified)
     return _faulted([run for by_controller in runs.values() for run in by_controller.values()])
@@ -219,7 +233,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         report.print_sysid(result["sysid"])
     if args.json is not None:
         _write_json(args.json, result)
-    _write_rrd(args.rrd, [], campaign=campaign, identified=result)
+    _write_rrd(args, [], campaign=campaign, identified=result)
     if args.save_params is not None:
         try:
             save_parameters(campaign.identified, args.save_params)
@@ -266,14 +280,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     if args.json is not None:
         _write_json(args.json, {name: {k: v for k, v in entry.items() if k != "series"}
                                 for name, entry in result.items()})
-    if args.rrd is not None:
-        from .viewing import write_validation
+    from .viewing import write_validation
 
-        try:
-            write_validation(args.rrd, result)
-        except OSError as error:
-            raise InputError(f"cannot write {args.rrd}: {error.strerror}") from None
-        print(f"wrote {args.rrd}; open it with: rerun {args.rrd}")
+    _deliver(args, lambda path: write_validation(path, result))
     return 0
 
 
@@ -339,12 +348,20 @@ def _add_machine_options(parser: argparse.ArgumentParser, model: bool = False) -
                             help="parameters the controllers believe (default: the machine's)")
 
 
+def _add_viewer(parser: argparse.ArgumentParser, default: str | None = None) -> None:
+    parser.add_argument("--rrd", metavar="OUT.rrd", default=default,
+                        help="write a Rerun recording" + (f" (default {default})" if default
+                                                          else ""))
+    parser.add_argument("--spawn", action="store_true",
+                        help="open the recording in the Rerun viewer (needs a display)")
+
+
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="a built-in scenario (see 'gantry-twin scenarios') "
                                          "or a scenario .toml file")
     _add_machine_options(parser, model=True)
     parser.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
-    parser.add_argument("--rrd", metavar="OUT.rrd", help="write a Rerun recording")
+    _add_viewer(parser)
     parser.add_argument("--yaw-gain", type=_positive_float, default=None, metavar="K",
                         help="exaggerate the yaw K times in the 3D scene (default 1000)")
     _add_rate(parser)
@@ -394,13 +411,13 @@ def _parser() -> _Parser:
                         _cmd_identify, json_help="write true against identified")
     identify.add_argument("--save-params", metavar="OUT.toml",
                           help="write the identified parameter set")
-    identify.add_argument("--rrd", metavar="OUT.rrd", help="write the fits as a Rerun recording")
+    _add_viewer(identify)
     identify.add_argument("--sysid", action="store_true",
                           help="also fit the MJCF with mujoco.sysid and report it beside")
 
     validate = _command(sub, "validate", "the simplified model against the twin (Fig. 3)",
                         _cmd_validate, model=True, json_help="write the comparison as JSON")
-    validate.add_argument("--rrd", metavar="OUT.rrd", help="write the overlays as a recording")
+    _add_viewer(validate)
     report_cmd = _command(sub, "report", "the paper's figures as PNG files and an index page",
                           _cmd_report)
     report_cmd.add_argument("--out", metavar="DIR", default="report",
@@ -415,7 +432,8 @@ def _parser() -> _Parser:
     bench.add_argument("--repeats", type=int, default=5, help="best of N (default 5)")
     bench.add_argument("--controller", default="independent", choices=sorted(CONTROLLERS))
     _add_rate(bench)
-    _command(sub, "demo", "the main job on the built-in twin", _cmd_demo, machine=False)
+    _add_viewer(_command(sub, "demo", "the main job on the built-in twin", _cmd_demo,
+                         machine=False), default="demo.rrd")
     return parser
 
 

@@ -9,8 +9,13 @@ nothing is spawned or sent over the network here.
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import pathlib
+import shutil
+import subprocess
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -22,7 +27,8 @@ from gantry_twin.models import GantryParameters
 
 from .session import RunResult
 
-__all__ = ["BALLBAR_GAIN", "YAW_GAIN", "write_recording", "write_validation"]
+__all__ = ["BALLBAR_GAIN", "YAW_GAIN", "scratch_recording", "spawn_viewer", "write_recording",
+           "write_validation"]
 
 YAW_GAIN = 1000.0
 """How much the 3D scene exaggerates the yaw (it is micro-radians)."""
@@ -270,3 +276,46 @@ def write_recording(path: str | pathlib.Path, runs: Sequence[RunResult],
     finally:
         rec.flush()
         rec.disconnect()
+
+
+def _cache() -> pathlib.Path:
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache")
+    return pathlib.Path(root) / "gantry-twin"
+
+
+def scratch_recording() -> pathlib.Path:
+    """Where ``--spawn`` writes a recording when no ``--rrd`` is given."""
+    folder = _cache()
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder / "last.rrd"
+
+
+def viewer_environment() -> dict[str, str]:
+    """Environment for the viewer: a private config folder whose analytics are off.
+
+    Rerun's analytics are on by default and only a config file turns them off;
+    the user's own ~/.config is left alone.
+    """
+    config = _cache() / "viewer-config"
+    (config / "rerun").mkdir(parents=True, exist_ok=True)
+    data = _cache() / "viewer-data"
+    data.mkdir(parents=True, exist_ok=True)
+    settings = {"analytics_enabled": False, "analytics_id": "gantry-twin", "metadata": {},
+                "config_file_path": str(config / "rerun" / "analytics.json"),
+                "data_dir_path": str(data)}
+    (config / "rerun" / "analytics.json").write_text(json.dumps(settings), encoding="utf-8")
+    return {**os.environ, "XDG_CONFIG_HOME": str(config)}
+
+
+def spawn_viewer(path: str | pathlib.Path) -> subprocess.Popen[bytes]:
+    """Opens ``path`` in the Rerun viewer shipped with rerun-sdk, detached, analytics off."""
+    viewer = (shutil.which("rerun", path=str(pathlib.Path(sys.executable).parent))
+              or shutil.which("rerun"))
+    if viewer is None:
+        raise RuntimeError("the rerun viewer is not installed next to this Python")
+    return _launch([viewer, str(path)], env=viewer_environment(), start_new_session=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+_launch = subprocess.Popen
+"""Starts the viewer process (a seam for tests, which have no display)."""
