@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
-import json
 import math
 import os
 import pathlib
@@ -17,20 +16,29 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from gantry_twin.controllers import CONTROLLERS
-from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
+from gantry_twin.models import TABLE_I
 
 from . import report
+from .cli_support import (
+    EXIT_BAD_INPUT,
+    InputError,
+    believed_params,
+    deliver_recording,
+    experiments_with_progress,
+    identify_with_progress,
+    machine_params,
+    positive_float,
+    report_faults,
+    sysid_rows,
+    write_json,
+    write_rrd,
+)
 from .runner import DEFAULT_CONTROL_RATE_HZ
 from .scenarios import SCENARIOS, get_scenario
 
 __all__ = ["main"]
 
-EXIT_BAD_INPUT = 2
-EXIT_FAULT = 3
 
-
-class InputError(ValueError):
-    """Bad user input: reported as one line with exit code 2."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,68 +48,16 @@ class _Parser(argparse.ArgumentParser):
         raise InputError(f"{message} (see '{self.prog} --help')")
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
 
 
-def _params(path: str | None) -> GantryParameters:
-    return TABLE_I if path is None else load_parameters(path)
 
 
-def _write_json(path: str, payload: dict[str, Any]) -> None:
-    try:
-        pathlib.Path(path).write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
-    except OSError as error:
-        raise InputError(f"cannot write {path}: {error.strerror}") from None
 
 
-def _deliver(args: argparse.Namespace, write: Any) -> None:
-    """Writes a recording with ``write(path)`` to --rrd, and opens it with --spawn."""
-    from . import viewing
-
-    spawn = getattr(args, "spawn", False)
-    path = args.rrd or (str(viewing.scratch_recording()) if spawn else None)
-    if path is None:
-        return
-    try:
-        write(path)
-    except (OSError, RuntimeError) as error:
-        raise InputError(f"cannot write {path}: {error}") from None
-    if spawn:
-        viewing.spawn_viewer(path)
-        print(f"opened {path} in the Rerun viewer (its analytics off)")
-    else:
-        print(f"wrote {path}; open it with: rerun {path}")
 
 
-def _write_rrd(args: argparse.Namespace, runs: Sequence[Any], by_scenario: bool = False,
-               campaign: Any = None, identified: dict[str, Any] | None = None) -> None:
-    """A Rerun recording of ``runs`` (and of an identification campaign)."""
-    from .viewing import YAW_GAIN, write_recording
-
-    table = report.identification_markdown(identified) if identified else ""
-    gain = getattr(args, "yaw_gain", None) or YAW_GAIN
-    _deliver(args, lambda path: write_recording(path, runs, yaw_gain=gain,
-                                                by_scenario=by_scenario, campaign=campaign,
-                                                table=table))
 
 
-def _faulted(runs: Sequence[Any]) -> int:
-    """Prints one line per faulted run; the exit code."""
-    code = 0
-    for run in runs:
-        fault = run.recording.fault
-        if fault is not None:
-            print(f"gantry-twin: {run.controller.name} faulted at t = {fault.time:.4f} s: "
-                  f"{fault.reason}", file=sys.stderr)
-            code = EXIT_FAULT
-    return code
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
@@ -114,53 +70,51 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .session import run_scenario
 
     result = run_scenario(get_scenario(args.scenario), args.controller,
-                          params=_params(args.params), model_params=_model(args),
+                          params=machine_params(args.params), model_params=believed_params(args),
                           control_rate_hz=args.control_rate)
     print(f"scenario {result.scenario.name}, controller {result.controller.name}")
     report.print_gains(result.controller)
     report.print_table([(key, report.format_value(value))
                         for key, value in result.metrics.items()])
     if args.json is not None:
-        _write_json(args.json, result.as_json())
-    _write_rrd(args, [result])
-    return _faulted([result])
+        write_json(args.json, result.as_json())
+    write_rrd(args, [result])
+    return report_faults([result])
 
 
-def _model(args: argparse.Namespace) -> GantryParameters | None:
-    return None if args.model_params is None else load_parameters(args.model_params)
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     from .compare import compare
 
-    comparison = compare(get_scenario(args.scenario), params=_params(args.params),
-                         model_params=_model(args), baseline=args.baseline,
+    comparison = compare(get_scenario(args.scenario), params=machine_params(args.params),
+                         model_params=believed_params(args), baseline=args.baseline,
                          control_rate_hz=args.control_rate)
     print(f"scenario {comparison.scenario.name}: {comparison.scenario.description}")
     for run in (comparison.baseline, comparison.candidate):
         report.print_gains(run.controller)
     report.print_comparison(comparison)
     if args.json is not None:
-        _write_json(args.json, comparison.as_json())
-    _write_rrd(args, [comparison.baseline, comparison.candidate])
-    return _faulted([comparison.baseline, comparison.candidate])
+        write_json(args.json, comparison.as_json())
+    write_rrd(args, [comparison.baseline, comparison.candidate])
+    return report_faults([comparison.baseline, comparison.candidate])
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
     from .paper import claims_table
 
-    runs = _experiments(_params(args.params), _model(args))
+    runs = experiments_with_progress(machine_params(args.params), believed_params(args))
     rows = claims_table(runs)
     report.print_claims(rows)
     if args.json is not None:
-        _write_json(args.json, {"claims": rows})
-    return _faulted([run for by_controller in runs.values() for run in by_controller.values()])
+        write_json(args.json, {"claims": rows})
+    return report_faults([run for by_controller in runs.values() for run in by_controller.values()])
 
 
 def _cmd_gains(args: argparse.Namespace) -> int:
     from gantry_twin.controllers import make_controller
 
-    params = _params(args.params)
+    params = machine_params(args.params)
     dt = 1.0 / args.control_rate
     for name in CONTROLLERS:
         controller = make_controller(name, params, dt, (math.inf,) * 3)
@@ -176,64 +130,38 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     print("gantry-twin demo: the paper's three experiments on the Table I twin, "
           "decoupling against independent-axis control")
-    runs = _experiments(TABLE_I)
+    runs = experiments_with_progress(TABLE_I)
     report.print_claims(claims_table(runs))
     print("\nthe paper's identification campaign on the same twin:")
-    campaign = _identify(TABLE_I)
+    campaign = identify_with_progress(TABLE_I)
     identified = comparison(campaign, TABLE_I)
     report.print_identification(identified)
-    _write_rrd(args, [by_controller[name] for by_controller in runs.values()
+    write_rrd(args, [by_controller[name] for by_controller in runs.values()
                             for name in ("independent", "decoupled")], by_scenario=True,
                campaign=campaign, identified=identified)
-    return _faulted([run for by_controller in runs.values() for run in by_controller.values()])
+    return report_faults([run for by_controller in runs.values() for run in by_controller.values()])
 
 
-def _with_progress(total: int, description: str, unit: str, work: Any) -> Any:
-    """Runs ``work(progress)`` under a progress bar on stderr; ``progress(name)`` ticks it."""
-    from tqdm import tqdm
-
-    with tqdm(total=total, desc=description, unit=unit, file=sys.stderr, leave=True) as bar:
-        def done(name: str) -> None:
-            bar.set_postfix_str(name)
-            bar.update()
-
-        return work(done)
 
 
-def _identify(params: GantryParameters) -> Any:
-    """Runs the campaign with a progress bar on stderr."""
-    from gantry_twin.identification import EXPERIMENTS, Bench, run_campaign
-
-    from .machine import GantryTwin
-
-    bench = Bench(GantryTwin(params), params.L_b, params.L_h)
-    return _with_progress(len(EXPERIMENTS), "identification", "experiment",
-                          lambda done: run_campaign(bench, progress=done))
 
 
-def _experiments(params: GantryParameters, model: GantryParameters | None = None) -> Any:
-    """The paper's three experiments with every controller, under a progress bar."""
-    from .paper import CLAIMS, CONTROLLERS, run_experiments
-
-    total = len({claim.scenario for claim in CLAIMS}) * len(CONTROLLERS)
-    return _with_progress(total, "experiments", "run",
-                          lambda done: run_experiments(params, model, progress=done))
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
     from gantry_twin.identification import comparison
     from gantry_twin.models import save_parameters
 
-    params = _params(args.params)
-    campaign = _identify(params)
+    params = machine_params(args.params)
+    campaign = identify_with_progress(params)
     result = comparison(campaign, params)
     report.print_identification(result)
     if args.sysid:
-        result["sysid"] = _sysid(params, campaign)
+        result["sysid"] = sysid_rows(params, campaign)
         report.print_sysid(result["sysid"])
     if args.json is not None:
-        _write_json(args.json, result)
-    _write_rrd(args, [], campaign=campaign, identified=result)
+        write_json(args.json, result)
+    write_rrd(args, [], campaign=campaign, identified=result)
     if args.save_params is not None:
         try:
             save_parameters(campaign.identified, args.save_params)
@@ -243,46 +171,23 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sysid(params: GantryParameters, campaign: Any) -> dict[str, Any]:
-    """mujoco.sysid fit beside the paper procedure's values."""
-    try:
-        import mujoco.sysid  # noqa: F401
-        from mujoco.sysid import optimize  # noqa: F401
-    except ImportError:
-        raise InputError("--sysid needs MuJoCo's sysid extra: pip install "
-                         "'gantry-twin[sysid]'") from None
-    from gantry_twin.identification import Bench
-    from gantry_twin.identification.sysid_check import (
-        paper_values,
-        sysid_cross_check,
-        sysid_table,
-    )
-
-    from .machine import GantryTwin
-
-    print("mujoco.sysid cross-check (starts 30 % off; about six minutes) ...",
-          file=sys.stderr)
-    bench = Bench(GantryTwin(params), params.L_b, params.L_h)
-    result = sysid_cross_check(bench, params, params)
-    return {"rows": sysid_table(result, params, paper_values(campaign)),
-            "iterations": result.iterations, "wall_time_s": result.wall_time_s}
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     from gantry_twin.identification.validation import validate_model
 
-    machine = _params(args.params)
-    model = _model(args) or _identify(machine).identified
+    machine = machine_params(args.params)
+    model = believed_params(args) or identify_with_progress(machine).identified
     result = validate_model(machine, model)
     print("simplified model (eqs. 11-17, identified parameters) against the twin, "
           "p2p-diagonal (Fig. 3)")
     report.print_validation(result)
     if args.json is not None:
-        _write_json(args.json, {name: {k: v for k, v in entry.items() if k != "series"}
+        write_json(args.json, {name: {k: v for k, v in entry.items() if k != "series"}
                                 for name, entry in result.items()})
     from .viewing import write_validation
 
-    _deliver(args, lambda path: write_validation(path, result))
+    deliver_recording(args, lambda path: write_validation(path, result))
     return 0
 
 
@@ -293,9 +198,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from .figures import write_report
     from .paper import claims_table
 
-    params = _params(args.params)
-    runs = _experiments(params)
-    campaign = _identify(params)
+    params = machine_params(args.params)
+    runs = experiments_with_progress(params)
+    campaign = identify_with_progress(params)
     identified = comparison(campaign, params)
     validation = validate_model(params, campaign.identified, controllers=("independent",))
     try:
@@ -312,7 +217,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
     from .build import write_xml
 
     try:
-        write_xml(_params(args.params), args.xml)
+        write_xml(machine_params(args.params), args.xml)
     except OSError as error:
         raise InputError(f"cannot write {args.xml}: {error.strerror}") from None
     print(f"wrote {args.xml}; view it with: python -m mujoco.viewer --mjcf {args.xml}")
@@ -322,10 +227,10 @@ def _cmd_model(args: argparse.Namespace) -> int:
 def _cmd_verify(args: argparse.Namespace) -> int:
     from .fidelity import fidelity_report
 
-    result = fidelity_report(_params(args.params))
+    result = fidelity_report(machine_params(args.params))
     report.print_fidelity(result)
     if args.json is not None:
-        _write_json(args.json, result)
+        write_json(args.json, result)
     return 0
 
 
@@ -336,7 +241,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
                        controller=args.controller)
     report.print_bench(result)
     if args.json is not None:
-        _write_json(args.json, result)
+        write_json(args.json, result)
     return 0
 
 
@@ -362,13 +267,13 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     _add_machine_options(parser, model=True)
     parser.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     _add_viewer(parser)
-    parser.add_argument("--yaw-gain", type=_positive_float, default=None, metavar="K",
+    parser.add_argument("--yaw-gain", type=positive_float, default=None, metavar="K",
                         help="exaggerate the yaw K times in the 3D scene (default 1000)")
     _add_rate(parser)
 
 
 def _add_rate(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--control-rate", type=_positive_float, default=DEFAULT_CONTROL_RATE_HZ,
+    parser.add_argument("--control-rate", type=positive_float, default=DEFAULT_CONTROL_RATE_HZ,
                         metavar="HZ", help="control rate (default 10000)")
 
 

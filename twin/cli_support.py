@@ -1,0 +1,165 @@
+"""Shared pieces of the command line: input errors, files, recordings, progress bars."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
+
+from . import report
+
+__all__ = [
+    "EXIT_BAD_INPUT",
+    "EXIT_FAULT",
+    "InputError",
+    "believed_params",
+    "deliver_recording",
+    "experiments_with_progress",
+    "identify_with_progress",
+    "machine_params",
+    "positive_float",
+    "report_faults",
+    "sysid_rows",
+    "with_progress",
+    "write_json",
+    "write_rrd",
+]
+
+EXIT_BAD_INPUT = 2
+EXIT_FAULT = 3
+
+
+class InputError(ValueError):
+    """Bad user input: reported as one line with exit code 2."""
+
+
+def positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def machine_params(path: str | None) -> GantryParameters:
+    return TABLE_I if path is None else load_parameters(path)
+
+
+def write_json(path: str, payload: dict[str, Any]) -> None:
+    try:
+        pathlib.Path(path).write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
+    except OSError as error:
+        raise InputError(f"cannot write {path}: {error.strerror}") from None
+
+
+def deliver_recording(args: argparse.Namespace, write: Any) -> None:
+    """Writes a recording with ``write(path)`` to --rrd, and opens it with --spawn."""
+    from . import viewing
+
+    spawn = getattr(args, "spawn", False)
+    path = args.rrd or (str(viewing.scratch_recording()) if spawn else None)
+    if path is None:
+        return
+    try:
+        write(path)
+    except (OSError, RuntimeError) as error:
+        raise InputError(f"cannot write {path}: {error}") from None
+    if spawn:
+        viewing.spawn_viewer(path)
+        print(f"opened {path} in the Rerun viewer (its analytics off)")
+    else:
+        print(f"wrote {path}; open it with: rerun {path}")
+
+
+def write_rrd(args: argparse.Namespace, runs: Sequence[Any], by_scenario: bool = False,
+               campaign: Any = None, identified: dict[str, Any] | None = None) -> None:
+    """A Rerun recording of ``runs`` (and of an identification campaign)."""
+    from .viewing import YAW_GAIN, write_recording
+
+    table = report.identification_markdown(identified) if identified else ""
+    gain = getattr(args, "yaw_gain", None) or YAW_GAIN
+    deliver_recording(args, lambda path: write_recording(path, runs, yaw_gain=gain,
+                                                by_scenario=by_scenario, campaign=campaign,
+                                                table=table))
+
+
+def report_faults(runs: Sequence[Any]) -> int:
+    """Prints one line per faulted run; the exit code."""
+    code = 0
+    for run in runs:
+        fault = run.recording.fault
+        if fault is not None:
+            print(f"gantry-twin: {run.controller.name} faulted at t = {fault.time:.4f} s: "
+                  f"{fault.reason}", file=sys.stderr)
+            code = EXIT_FAULT
+    return code
+
+
+def believed_params(args: argparse.Namespace) -> GantryParameters | None:
+    return None if args.model_params is None else load_parameters(args.model_params)
+
+
+def with_progress(total: int, description: str, unit: str, work: Any) -> Any:
+    """Runs ``work(progress)`` under a progress bar on stderr; ``progress(name)`` ticks it."""
+    from tqdm import tqdm
+
+    with tqdm(total=total, desc=description, unit=unit, file=sys.stderr, leave=True) as bar:
+        def done(name: str) -> None:
+            bar.set_postfix_str(name)
+            bar.update()
+
+        return work(done)
+
+
+def identify_with_progress(params: GantryParameters) -> Any:
+    """Runs the campaign with a progress bar on stderr."""
+    from gantry_twin.identification import EXPERIMENTS, Bench, run_campaign
+
+    from .machine import GantryTwin
+
+    bench = Bench(GantryTwin(params), params.L_b, params.L_h)
+    return with_progress(len(EXPERIMENTS), "identification", "experiment",
+                          lambda done: run_campaign(bench, progress=done))
+
+
+def experiments_with_progress(params: GantryParameters,
+                              model: GantryParameters | None = None) -> Any:
+    """The paper's three experiments with every controller, under a progress bar."""
+    from .paper import CLAIMS, CONTROLLERS, run_experiments
+
+    total = len({claim.scenario for claim in CLAIMS}) * len(CONTROLLERS)
+    return with_progress(total, "experiments", "run",
+                          lambda done: run_experiments(params, model, progress=done))
+
+
+def sysid_rows(params: GantryParameters, campaign: Any) -> dict[str, Any]:
+    """mujoco.sysid fit beside the paper procedure's values."""
+    try:
+        import mujoco.sysid  # noqa: F401
+        from mujoco.sysid import optimize  # noqa: F401
+    except ImportError:
+        raise InputError("--sysid needs MuJoCo's sysid extra: pip install "
+                         "'gantry-twin[sysid]'") from None
+    from gantry_twin.identification import Bench
+    from gantry_twin.identification.sysid_check import (
+        paper_values,
+        sysid_cross_check,
+        sysid_table,
+    )
+
+    from .machine import GantryTwin
+
+    print("mujoco.sysid cross-check (starts 30 % off; about six minutes) ...",
+          file=sys.stderr)
+    bench = Bench(GantryTwin(params), params.L_b, params.L_h)
+    result = sysid_cross_check(bench, params, params)
+    return {"rows": sysid_table(result, params, paper_values(campaign)),
+            "iterations": result.iterations, "wall_time_s": result.wall_time_s}
