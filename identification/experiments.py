@@ -195,11 +195,6 @@ def _program(bench: Bench, x1: float = 0.0, x2: float = 0.0, y: float = 0.0) -> 
     return Program((x1, x2, y), bench.rate_hz)
 
 
-def _result(name: str, bench: Bench, program: Program, fits: dict[str, Fit],
-            estimates: dict[str, Estimate], recording: Recording) -> ExperimentResult:
-    return ExperimentResult(name, recording, program, fits, estimates)
-
-
 def y_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
     """1: Y at constant velocities, X1 and X2 held: c_cy and c_y."""
     name = "1: Y constant velocity"
@@ -211,9 +206,8 @@ def y_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
     rows = _rows(signals, program, ["cruise"], (2,), bench.settle, moving=(2,))
     v = signals.velocity[rows, 2]
     fit = least_squares({"c_cy": np.sign(v), "c_y": v}, signals.force[rows, 2], plot="c_y")
-    return _result(name, bench, program, {"Fy": fit},
-                   {"c_cy": fit.estimate("c_cy", name), "c_y": fit.estimate("c_y", name)},
-                   recording)
+    return ExperimentResult(name, recording, program, {"Fy": fit},
+                            {"c_cy": fit.estimate("c_cy", name), "c_y": fit.estimate("c_y", name)})
 
 
 def x_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
@@ -233,7 +227,7 @@ def x_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
         fits[f"F{axis + 1}"] = fit
         estimates[coulomb] = fit.estimate(coulomb, name)
         estimates[viscous] = fit.estimate(viscous, name)
-    return _result(name, bench, program, fits, estimates, recording)
+    return ExperimentResult(name, recording, program, fits, estimates)
 
 
 def yaw_fixed_angles(bench: Bench, known: Known, angles: int = 7) -> ExperimentResult:
@@ -262,8 +256,8 @@ def yaw_fixed_angles(bench: Bench, known: Known, angles: int = 7) -> ExperimentR
                            for p in program.phases if p.kind == "hold" and p.axes == (0, 1)])
     fit = least_squares({"k_b": signals.theta[rows], "offset": np.ones(len(rows)),
                          "side": side}, signals.torque[rows])
-    return _result(name, bench, program, {"torque": fit}, {"k_b": fit.estimate("k_b", name)},
-                   recording)
+    return ExperimentResult(name, recording, program, {"torque": fit},
+                            {"k_b": fit.estimate("k_b", name)})
 
 
 def yaw_constant_rate(bench: Bench, known: Known) -> ExperimentResult:
@@ -279,8 +273,8 @@ def yaw_constant_rate(bench: Bench, known: Known) -> ExperimentResult:
     rows = _rows(signals, program, ["cruise"], (0, 1), bench.settle, moving=(0, 1))
     target = _yaw_residual(signals, {**known, "c_b": Estimate(0.0, 0.0, "")})[rows]
     fit = least_squares({"c_b": signals.omega[rows], "offset": np.ones(len(rows))}, target)
-    return _result(name, bench, program, {"torque": fit}, {"c_b": fit.estimate("c_b", name)},
-                   recording)
+    return ExperimentResult(name, recording, program, {"torque": fit},
+                            {"c_b": fit.estimate("c_b", name)})
 
 
 def yaw_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
@@ -301,8 +295,8 @@ def yaw_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     rows = _rows(signals, program, ["accelerate", "decelerate"], (0, 1), 0.0, moving=(0, 1))
     fit = least_squares({"J_theta": signals.alpha[rows], "offset": np.ones(len(rows))},
                         _yaw_residual(signals, known)[rows])
-    return _result(name, bench, program, {"torque": fit},
-                   {"J_theta": fit.estimate("J_theta", name)}, recording)
+    return ExperimentResult(name, recording, program, {"torque": fit},
+                            {"J_theta": fit.estimate("J_theta", name)})
 
 
 def x_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
@@ -322,9 +316,9 @@ def x_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     coupling = least_squares({"M12": accel, "offset": ones},
                              _yaw_residual(signals, known, known["J_theta"].value)[rows])
     half = bench.rail_spacing / 2.0
-    return _result(name, bench, program, {"F1+F2": total, "torque": coupling},
-                   {"M": total.estimate("M", name),
-                    "m_1-m_2": coupling.estimate("M12", name, scale=1.0 / half)}, recording)
+    return ExperimentResult(name, recording, program, {"F1+F2": total, "torque": coupling},
+                            {"M": total.estimate("M", name),
+                             "m_1-m_2": coupling.estimate("M12", name, scale=1.0 / half)})
 
 
 def y_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
@@ -356,5 +350,5 @@ def y_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
                              _yaw_residual(signals, known, inertia)[rows])
     moment = reaction.estimate("m_h d", name, scale=-1.0)
     d = Estimate(moment.value / m_h, moment.std_error / abs(m_h), name)
-    return _result(name, bench, program, {"Fy": payload, "torque": reaction},
-                   {"m_h": payload.estimate("m_h", name), "d": d}, recording)
+    return ExperimentResult(name, recording, program, {"Fy": payload, "torque": reaction},
+                            {"m_h": payload.estimate("m_h", name), "d": d})

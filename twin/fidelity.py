@@ -16,6 +16,7 @@ import numpy as np
 from gantry_twin.controllers import IndependentAxis, point_to_point
 from gantry_twin.models import (
     GantryParameters,
+    actuator_to_generalised,
     coulomb_viscous_force,
     mass_matrix,
     yaw_natural_frequency,
@@ -57,7 +58,6 @@ def measured_mass_matrix(twin: GantryTwin, y: float) -> np.ndarray:
     friction disabled afterwards.
     """
     _disable(twin.model, mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS)
-    half = twin.rail_spacing / 2.0
     columns = []
     for actuator in range(3):
         twin.reset(0.0, 0.0, y)
@@ -66,8 +66,9 @@ def measured_mass_matrix(twin: GantryTwin, y: float) -> np.ndarray:
         mujoco.mj_forward(twin.model, twin.data)
         qacc = twin.physics.named.data.qacc
         a1, a2, ay = (float(qacc[joint][0]) for joint in ("x1", "x2", "y"))
-        columns.append([(a1 + a2) / 2.0, (a1 - a2) / (2.0 * half), ay])
-    b = np.array([[1.0, 1.0, 0.0], [half, -half, 0.0], [0.0, 0.0, 1.0]])
+        columns.append([(a1 + a2) / 2.0, (a1 - a2) / twin.rail_spacing, ay])
+    # The geometry is the model's own: the rail spacing read from the compiled twin.
+    b = actuator_to_generalised(twin.params.replace(L_b=twin.rail_spacing))
     return b @ np.linalg.inv(np.array(columns).T)
 
 

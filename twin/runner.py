@@ -98,10 +98,14 @@ def control_callback_installed() -> bool:
     return mujoco.get_mjcb_control() is not None
 
 
-@contextlib.contextmanager
-def _installed(callback: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> Iterator[None]:
+def _refuse_if_busy() -> None:
     if control_callback_installed():
         raise SimulationBusyError("a MuJoCo control callback is already installed in this process")
+
+
+@contextlib.contextmanager
+def _installed(callback: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> Iterator[None]:
+    _refuse_if_busy()
     mujoco.set_mjcb_control(callback)
     try:
         yield
@@ -165,8 +169,7 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
       control_rate_hz: control rate, Hz; the physics timestep must divide it.
       chunk_ticks: ticks stepped in C between two checks for warnings.
     """
-    if control_callback_installed():  # before any mj_forward would call it
-        raise SimulationBusyError("a MuJoCo control callback is already installed in this process")
+    _refuse_if_busy()  # before any mj_forward would call the foreign hook
     substeps = _substeps(twin.model, control_rate_hz)
     if not np.allclose(np.diff(reference.time[:2]), 1.0 / control_rate_hz):
         raise ValueError("reference is not sampled at the control rate")
