@@ -55,6 +55,10 @@
   </default>
 
   <worldbody>
+    <!-- The base carries the rails and the magnet tracks. Fixed here (the exact
+         model); the realism "base" mode (twin/build.py) moves both carriages
+         into it and gives it a slide joint "base_x" on a spring, so that the
+         encoders, which measure carriage against rail, read relative to it. -->
     <body name="base" childclass="gantry">
       <geom name="rail1" class="structure" pos="0 -0.3625 -0.03" size="0.35 0.02 0.02"/>
       <geom name="rail2" class="structure" pos="0 0.3625 -0.03" size="0.35 0.02 0.02"/>

@@ -44,7 +44,9 @@ def test_run_writes_the_json_schema(tmp_path: pathlib.Path, capsys: pytest.Captu
     code = main(["run", "p2p-sync", "--params", str(tmp_path / "p.toml"), "--json", str(out)])
     assert code == 0
     payload = json.loads(out.read_text())
-    assert set(payload) == {"scenario", "controller", "params", "metrics"}
+    assert set(payload) == {"scenario", "controller", "params", "realism", "seed", "metrics"}
+    assert payload["realism"] == {} and payload["seed"] is None
+    assert payload["metrics"]["saturated_s"] == 0.0
     assert payload["scenario"] == "p2p-sync"
     assert payload["controller"] == "independent"
     assert payload["params"] == params.as_dict()
@@ -130,7 +132,7 @@ def test_compare_prints_gains_and_writes_the_schema(tmp_path: pathlib.Path,
     out = tmp_path / "cmp.json"
     assert main(["compare", "p2p-sync", "--json", str(out)]) == 0
     payload = json.loads(out.read_text())
-    assert set(payload) == {"scenario", "controllers", "reduction"}
+    assert set(payload) == {"scenario", "realism", "seed", "controllers", "reduction"}
     assert set(payload["controllers"]) == {"independent", "decoupled"}
     ind, dec = payload["controllers"]["independent"], payload["controllers"]["decoupled"]
     assert payload["reduction"]["peak_force_N"] == pytest.approx(

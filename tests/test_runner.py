@@ -143,7 +143,8 @@ def test_bad_force_stops_cleanly_with_data_up_to_the_fault() -> None:
     twin = GantryTwin()
     recording = simulate(twin, _pid(twin, _NaN), _reference(), chunk_ticks=50)
     assert recording.fault is not None
-    assert "mjWARN_BADCTRL" in recording.fault.reason
+    assert recording.fault.name == "mujoco_warning" and recording.fault.axis == "X1"
+    assert "BADCTRL" in recording.fault.reason
     assert 0 < recording.ticks < len(recording.reference.time)
     assert np.all(np.isfinite(recording.position))
     assert not control_callback_installed()

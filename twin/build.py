@@ -14,11 +14,13 @@ from collections.abc import Sequence
 import mujoco
 
 from gantry_twin.models import GANTRY_XML, SCENE_XML, TABLE_I, GantryParameters
+from gantry_twin.models.realism import EXACT, Realism
 
 __all__ = [
     "FLEXURE2_MASS_FRACTION",
     "FLEXURE2_YAW_INERTIA_FRACTION",
     "apply_parameters",
+    "apply_realism",
     "build_model",
     "build_spec",
     "write_xml",
@@ -99,17 +101,80 @@ def _set(spec: mujoco.MjSpec, kind: str, name: str, attribute: str,
     setattr(element, attribute, value)
 
 
-def build_spec(params: GantryParameters = TABLE_I, *, scene: bool = False) -> mujoco.MjSpec:
+def build_spec(params: GantryParameters = TABLE_I, *, scene: bool = False,
+               realism: Realism = EXACT) -> mujoco.MjSpec:
     """Returns the gantry's MjSpec with ``params`` applied.
 
     Args:
       params: physical parameters; Table I by default.
       scene: start from models/scene.xml (floor, lights, camera) instead of
         the bare machine in models/gantry.xml.
+      realism: un-modelled phenomena whose structure lives in the MJCF (the
+        base mode, the force loop's lag, saturation); the exact model by default.
     """
-    spec = mujoco.MjSpec.from_file(str(SCENE_XML if scene else GANTRY_XML))
+    if realism.base is None:
+        spec = mujoco.MjSpec.from_file(str(SCENE_XML if scene else GANTRY_XML))
+    elif scene:
+        raise ValueError("the scene model is the exact machine: build it without the base mode")
+    else:
+        spec = mujoco.MjSpec.from_string(_on_moving_base(GANTRY_XML))
     apply_parameters(spec, params)
+    apply_realism(spec, realism)
     return spec
+
+
+def _on_moving_base(path: pathlib.Path) -> str:
+    """gantry.xml with both carriages moved into the base body, which gets a slide joint.
+
+    The exact model keeps the carriages at the top of the tree (their own
+    kinematic roots): nesting them under a fixed base changes MuJoCo's
+    rounding, not the physics, and the landed results stay bit-identical.
+    """
+    root = ET.parse(path).getroot()
+    world = root.find("worldbody")
+    base = world.find("body[@name='base']") if world is not None else None
+    if base is None:
+        raise RuntimeError(f"{path} has no body 'base' at the top of its worldbody")
+    ET.SubElement(base, "joint", name="base_x", type="slide", axis="1 0 0")
+    for name in ("carriage1", "carriage2"):
+        carriage = world.find(f"body[@name='{name}']")
+        if carriage is None:
+            raise RuntimeError(f"{path} has no body '{name}' at the top of its worldbody")
+        world.remove(carriage)
+        base.append(carriage)
+    return ET.tostring(root, encoding="unicode")
+
+
+_ACTUATORS = ("F1", "F2", "Fy")
+
+
+def apply_realism(spec: mujoco.MjSpec, realism: Realism) -> None:
+    """Adds the base joint, the drives' first-order lag and the force clamp, in place.
+
+    Without saturation the motors are ideal force sources (no ctrl clamp);
+    their ctrlrange still states the drive ratings the controllers use.
+    """
+    if realism.base is not None:
+        joint = spec.joint("base_x")  # see _on_moving_base
+        joint.stiffness = [realism.base.stiffness, 0.0, 0.0]
+        joint.damping = [realism.base.damping, 0.0, 0.0]
+        base = spec.body("base")
+        base.explicitinertial = True
+        base.mass = realism.base.modal_mass
+        base.inertia = [1.0, 1.0, 1.0]  # it only translates
+        for key in spec.keys:
+            key.qpos = [0.0, *key.qpos]  # base_x is the first joint of the tree
+    for index, name in enumerate(_ACTUATORS):
+        actuator = spec.actuator(name)
+        if realism.drive is not None:
+            actuator.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+            actuator.dynprm[0] = realism.drive.time_constant
+        if realism.saturation is None:
+            actuator.ctrllimited = actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        else:
+            peak = realism.saturation.peak_force[index]
+            actuator.ctrlrange = actuator.forcerange = [-peak, peak]
+            actuator.ctrllimited = actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
 
 
 def apply_parameters(spec: mujoco.MjSpec, params: GantryParameters) -> None:
@@ -118,9 +183,10 @@ def apply_parameters(spec: mujoco.MjSpec, params: GantryParameters) -> None:
         _set(spec, *assignment)
 
 
-def build_model(params: GantryParameters = TABLE_I, *, scene: bool = False) -> mujoco.MjModel:
+def build_model(params: GantryParameters = TABLE_I, *, scene: bool = False,
+                realism: Realism = EXACT) -> mujoco.MjModel:
     """Returns the compiled twin for ``params`` (see :func:`build_spec`)."""
-    return build_spec(params, scene=scene).compile()
+    return build_spec(params, scene=scene, realism=realism).compile()
 
 
 def _text(value: float | Sequence[float]) -> str:

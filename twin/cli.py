@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
+import logging
 import math
 import os
 import pathlib
@@ -22,13 +23,17 @@ from . import report
 from .cli_support import (
     EXIT_BAD_INPUT,
     InputError,
+    add_realism_options,
+    add_supervision_options,
     believed_params,
     deliver_recording,
     experiments_with_progress,
     identify_with_progress,
     machine_params,
     positive_float,
+    realism_options,
     report_faults,
+    supervision_options,
     sysid_rows,
     write_json,
     write_rrd,
@@ -69,9 +74,10 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 def _cmd_run(args: argparse.Namespace) -> int:
     from .session import run_scenario
 
-    result = run_scenario(get_scenario(args.scenario), args.controller,
-                          params=machine_params(args.params), model_params=believed_params(args),
-                          control_rate_hz=args.control_rate)
+    scenario = get_scenario(args.scenario)
+    result = run_scenario(scenario, args.controller, params=machine_params(args.params),
+                          model_params=believed_params(args), control_rate_hz=args.control_rate,
+                          **realism_options(args), **supervision_options(args))
     print(f"scenario {result.scenario.name}, controller {result.controller.name}")
     report.print_gains(result.controller)
     report.print_table([(key, report.format_value(value))
@@ -87,9 +93,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     from .compare import compare
 
-    comparison = compare(get_scenario(args.scenario), params=machine_params(args.params),
+    scenario = get_scenario(args.scenario)
+    comparison = compare(scenario, params=machine_params(args.params),
                          model_params=believed_params(args), baseline=args.baseline,
-                         control_rate_hz=args.control_rate)
+                         control_rate_hz=args.control_rate, **realism_options(args),
+                         **supervision_options(args))
     print(f"scenario {comparison.scenario.name}: {comparison.scenario.description}")
     for run in (comparison.baseline, comparison.candidate):
         report.print_gains(run.controller)
@@ -153,7 +161,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from gantry_twin.models import save_parameters
 
     params = machine_params(args.params)
-    campaign = identify_with_progress(params)
+    campaign = identify_with_progress(params, **realism_options(args))
     result = comparison(campaign, params)
     report.print_identification(result)
     if args.sysid:
@@ -270,6 +278,8 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--yaw-gain", type=positive_float, default=None, metavar="K",
                         help="exaggerate the yaw K times in the 3D scene (default 1000)")
     _add_rate(parser)
+    add_realism_options(parser)
+    add_supervision_options(parser)
 
 
 def _add_rate(parser: argparse.ArgumentParser) -> None:
@@ -314,6 +324,7 @@ def _parser() -> _Parser:
 
     identify = _command(sub, "identify", "the paper's identification campaign on the twin",
                         _cmd_identify, json_help="write true against identified")
+    add_realism_options(identify)
     identify.add_argument("--save-params", metavar="OUT.toml",
                           help="write the identified parameter set")
     _add_viewer(identify)
@@ -344,6 +355,9 @@ def _parser() -> _Parser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``gantry-twin``; returns the exit code."""
+    # MuJoCo's own warnings reach absl's log through dm_control; a run reports
+    # them once, as its fault.
+    logging.getLogger("absl").setLevel(logging.ERROR)
     try:
         args = _parser().parse_args(argv)
         return int(args.func(args))

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
+from gantry_twin.models.realism import EXACT, PHENOMENA, Realism, parse_realism
 
 from . import report
 
@@ -18,13 +19,17 @@ __all__ = [
     "EXIT_BAD_INPUT",
     "EXIT_FAULT",
     "InputError",
+    "add_realism_options",
+    "add_supervision_options",
     "believed_params",
     "deliver_recording",
     "experiments_with_progress",
     "identify_with_progress",
     "machine_params",
     "positive_float",
+    "realism_options",
     "report_faults",
+    "supervision_options",
     "sysid_rows",
     "with_progress",
     "write_json",
@@ -49,13 +54,104 @@ def positive_float(text: str) -> float:
     return value
 
 
+def seed_number(text: str) -> int:
+    try:
+        value = int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"must be 0 .. 2**63 - 1, got {text!r}")
+    return value
+
+
+def add_realism_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--realism", metavar="SPEC", default=None,
+                        help="un-modelled phenomena: 'paper' (all, section 2.4), a comma list "
+                             f"of {', '.join(PHENOMENA)}, or a realism .toml file "
+                             "(default: the exact model)")
+    parser.add_argument("--seed", type=seed_number, default=None, metavar="N",
+                        help="seed of the encoder noise (default: drawn, printed and recorded)")
+
+
+def realism_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``{"realism", "seed"}`` from --realism/--seed; prints the seed a realism run uses."""
+    from .machine import resolve_seed
+
+    realism = EXACT if args.realism is None else parse_realism(args.realism)
+    seed = resolve_seed(realism, args.seed)
+    if realism.active:
+        print(f"realism: {', '.join(realism.active)}; seed {seed} "
+              f"(repeat with --seed {seed})")
+    return {"realism": realism, "seed": seed}
+
+
+def add_supervision_options(parser: argparse.ArgumentParser) -> None:
+    from .injection import INJECTIONS
+    from .supervision import DEFAULT_LIMITS
+
+    limits = DEFAULT_LIMITS
+
+    group = parser.add_argument_group("supervision (a trip stops every axis, exit code 3)")
+    group.add_argument("--desync-limit", type=positive_float, default=limits.desync,
+                       metavar="M", help="software limit of |X1 - X2|, m, below the "
+                                         f"mechanical 0.06 m (default {limits.desync})")
+    group.add_argument("--following-error", type=positive_float, metavar="M",
+                       default=limits.following_error[0],
+                       help=f"following-error limit of every axis, m "
+                            f"(default {limits.following_error[0]})")
+    group.add_argument("--following-time", type=positive_float, metavar="S",
+                       default=limits.following_time,
+                       help=f"filter time of the following-error limit, s "
+                            f"(default {limits.following_time})")
+    group.add_argument("--saturation-time", type=positive_float, metavar="S",
+                       default=limits.saturation_time,
+                       help=f"longest time a motor may stay at its peak force, s "
+                            f"(default {limits.saturation_time})")
+    group.add_argument("--no-supervision", action="store_true", help="run without the limits")
+    group.add_argument("--inject", metavar="FAULT[@T]", default=None,
+                       help=f"inject a fault at T s (default 0.1): {', '.join(INJECTIONS)}")
+
+
+def supervision_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``{"limits", "injection"}`` from the supervision options."""
+    from .injection import parse_injection
+    from .supervision import Limits
+
+    limits = None
+    if not args.no_supervision:
+        try:
+            limits = Limits(desync=args.desync_limit,
+                            following_error=(args.following_error,) * 3,
+                            following_time=args.following_time,
+                            saturation_time=args.saturation_time)
+        except ValueError as error:
+            raise InputError(f"--desync-limit: {error}") from None
+    try:
+        injection = None if args.inject is None else parse_injection(args.inject)
+    except ValueError as error:
+        raise InputError(f"--inject: {error}") from None
+    return {"limits": limits, "injection": injection}
+
+
 def machine_params(path: str | None) -> GantryParameters:
     return TABLE_I if path is None else load_parameters(path)
 
 
+def _strict(value: Any) -> Any:
+    """JSON has no NaN or infinity: a faulted run's non-finite numbers become null."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {key: _strict(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_strict(item) for item in value]
+    return value
+
+
 def write_json(path: str, payload: dict[str, Any]) -> None:
     try:
-        pathlib.Path(path).write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
+        text = json.dumps(_strict(payload), indent=2, allow_nan=False)
+        pathlib.Path(path).write_text(text + "\n", encoding="utf-8")
     except OSError as error:
         raise InputError(f"cannot write {path}: {error.strerror}") from None
 
@@ -97,8 +193,10 @@ def report_faults(runs: Sequence[Any]) -> int:
     for run in runs:
         fault = run.recording.fault
         if fault is not None:
-            print(f"gantry-twin: {run.controller.name} faulted at t = {fault.time:.4f} s: "
-                  f"{fault.reason}", file=sys.stderr)
+            axis = f" on {fault.axis}" if fault.axis else ""
+            print(f"gantry-twin: {run.controller.name} tripped {fault.name}{axis} at "
+                  f"t = {fault.time:.4f} s: {fault.reason}; every axis stopped, data kept "
+                  "up to the trip", file=sys.stderr)
             code = EXIT_FAULT
     return code
 
@@ -119,13 +217,14 @@ def with_progress(total: int, description: str, unit: str, work: Any) -> Any:
         return work(done)
 
 
-def identify_with_progress(params: GantryParameters) -> Any:
+def identify_with_progress(params: GantryParameters, realism: Realism = EXACT,
+                           seed: int | None = None) -> Any:
     """Runs the campaign with a progress bar on stderr."""
     from gantry_twin.identification import EXPERIMENTS, Bench, run_campaign
 
     from .machine import GantryTwin
 
-    bench = Bench(GantryTwin(params), params.L_b, params.L_h)
+    bench = Bench(GantryTwin(params, realism=realism, seed=seed), params.L_b, params.L_h)
     return with_progress(len(EXPERIMENTS), "identification", "experiment",
                           lambda done: run_campaign(bench, progress=done))
 

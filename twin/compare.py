@@ -7,7 +7,9 @@ from typing import Any
 
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth
 from gantry_twin.models import TABLE_I, GantryParameters
+from gantry_twin.models.realism import EXACT, Realism
 
+from .machine import resolve_seed
 from .runner import DEFAULT_CONTROL_RATE_HZ
 from .scenarios import Scenario
 from .session import RunResult, run_scenario
@@ -48,14 +50,19 @@ class Comparison:
     reduction: dict[str, float | None]
 
     def as_json(self) -> dict[str, Any]:
-        """``{"scenario", "controllers": {name: metrics}, "reduction"}`` (+ "faults")."""
+        """``{"scenario", "realism", "seed", "controllers": {name: metrics}, "reduction"}``.
+
+        With a fault, also ``"faults": {controller: fault}``.
+        """
         out: dict[str, Any] = {
             "scenario": self.scenario.name,
+            "realism": self.baseline.realism.as_dict(),
+            "seed": self.baseline.recording.seed,
             "controllers": {run.controller.name: run.metrics
                             for run in (self.baseline, self.candidate)},
             "reduction": self.reduction,
         }
-        faults = {run.controller.name: dataclasses.asdict(run.recording.fault)
+        faults = {run.controller.name: run.recording.fault.as_json()
                   for run in (self.baseline, self.candidate) if run.recording.fault}
         if faults:
             out["faults"] = faults
@@ -65,7 +72,8 @@ class Comparison:
 def compare(scenario: Scenario, *, params: GantryParameters = TABLE_I,
             model_params: GantryParameters | None = None, baseline: str = "independent",
             candidate: str = "decoupled", control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
-            bandwidth: Bandwidth = DEFAULT_BANDWIDTH) -> Comparison:
+            bandwidth: Bandwidth = DEFAULT_BANDWIDTH, realism: Realism = EXACT,
+            seed: int | None = None, **supervision: Any) -> Comparison:
     """Runs ``baseline`` and ``candidate`` on the twin of ``params``.
 
     Args:
@@ -75,8 +83,13 @@ def compare(scenario: Scenario, *, params: GantryParameters = TABLE_I,
       baseline, candidate: controller names.
       control_rate_hz: control rate, Hz.
       bandwidth: the feedback specification both controllers share.
+      realism, seed: the machine's un-modelled phenomena and noise seed; both
+        runs see the same noise (one seed, drawn when None).
+      supervision: ``limits`` and ``injection`` for :func:`run_scenario`.
     """
+    seed = resolve_seed(realism, seed)
     runs = [run_scenario(scenario, name, params=params, model_params=model_params,
-                         control_rate_hz=control_rate_hz, bandwidth=bandwidth)
+                         control_rate_hz=control_rate_hz, bandwidth=bandwidth,
+                         realism=realism, seed=seed, **supervision)
             for name in (baseline, candidate)]
     return Comparison(scenario, runs[0], runs[1], reduction(runs[0].metrics, runs[1].metrics))

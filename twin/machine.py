@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import secrets
 
 # dm_control picks an OpenGL backend on import; the twin never renders with
 # it, and a headless machine has no display for GLFW.
@@ -11,19 +12,28 @@ if "DISPLAY" not in os.environ:
     os.environ.setdefault("MUJOCO_GL", "disable")
 
 import mujoco
+import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco import wrapper
 
 from gantry_twin.models import TABLE_I, GantryParameters
+from gantry_twin.models.realism import EXACT, Realism
 
 from .build import build_model
 
-__all__ = ["ACTUATORS", "ENCODERS", "GantryTwin"]
+__all__ = ["ACTUATORS", "ENCODERS", "GantryTwin", "resolve_seed"]
 
 ACTUATORS = ("F1", "F2", "Fy")
 """Motor names, in the order of the force vector (F1, F2, Fy)."""
 ENCODERS = ("x1_pos", "x2_pos", "y_pos", "x1_vel", "x2_vel", "y_vel")
 """Encoder sensors, in the order of the measurement vector."""
+
+
+def resolve_seed(realism: Realism, seed: int | None) -> int | None:
+    """``seed``, or a fresh one when realism is on and none was given."""
+    if seed is None and realism.active:
+        return secrets.randbits(32)
+    return seed
 
 
 class GantryTwin:
@@ -33,13 +43,22 @@ class GantryTwin:
       params: physical parameters; Table I by default.
       model: an already compiled model to wrap instead (for example one read
         back from a file written by ``gantry-twin model``).
+      realism: un-modelled phenomena switched on (none by default).
+      seed: seeds the encoder noise of every run on this twin, in order;
+        with realism on and no seed, one is drawn and kept in ``seed``.
     """
 
     def __init__(self, params: GantryParameters = TABLE_I,
-                 model: mujoco.MjModel | None = None) -> None:
+                 model: mujoco.MjModel | None = None, *, realism: Realism = EXACT,
+                 seed: int | None = None) -> None:
         self.params = params
+        self.realism = realism
+        self.seed = resolve_seed(realism, seed)
+        """The noise seed, or None for the exact twin without one."""
+        self.rng = np.random.default_rng(seed)
+        """Draws the encoder noise of each run."""
         self.physics = dm_mujoco.Physics.from_model(
-            wrapper.MjModel(model if model is not None else build_model(params)))
+            wrapper.MjModel(model if model is not None else build_model(params, realism=realism)))
         named = self.physics.named.model
         spacing = named.body_pos["carriage2", "y"] - named.body_pos["carriage1", "y"]
         self.rail_spacing = float(spacing)
@@ -86,6 +105,11 @@ class GantryTwin:
             qpos["flex1"] = qpos["flex2"] = theta
             # Cross-arm hinged at carriage 1: its far end sits L_b (1 - cos Θ) short.
             qpos["transverse2"] = -self.rail_spacing * (1.0 - math.cos(theta))
+
+    def base_offset(self) -> float:
+        """Displacement of the base along X, m (0 without the base mode)."""
+        names = self.physics.named.data.qpos.axes.row.names
+        return float(self.physics.named.data.qpos["base_x"]) if "base_x" in names else 0.0
 
     def yaw(self) -> float:
         """Cross-arm yaw Θ, rad (the flexure-1 angle)."""

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -22,7 +23,10 @@ from dm_control.rl.control import PhysicsError
 from gantry_twin.controllers.base import Controller
 from gantry_twin.controllers.setpoint import Reference
 
+from .injection import Injection
 from .machine import GantryTwin
+from .plant import AxisForces, CommandDelay, Encoders
+from .supervision import Fault, Limits, Supervisor, Trip
 
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
@@ -44,29 +48,20 @@ class SimulationBusyError(RuntimeError):
 
 
 @dataclasses.dataclass(frozen=True)
-class Fault:
-    """Why a run stopped early.
-
-    Attributes:
-      reason: what happened, one line.
-      time: simulation time of the last complete tick, s.
-    """
-
-    reason: str
-    time: float
-
-
-@dataclasses.dataclass(frozen=True)
 class Recording:
     """One row per control tick, up to the end of the run or the fault.
 
     Attributes:
       reference: the set-points the run followed (all planned ticks).
       time: tick times t_k, s, shape (n,).
-      position, velocity: encoder readings X1, X2, Y at t_k, m and m/s, (n, 3).
+      position, velocity: encoder readings X1, X2, Y at t_k (what the
+        controller saw), m and m/s, (n, 3).
       force: motor forces F1, F2, Fy commanded at t_k, N, (n, 3).
       yaw: cross-arm yaw Θ at t_k (true state, not an encoder), rad, (n,).
       fault: why the run stopped early, or None.
+      base: displacement of the base along X at t_k (true state), m, (n,);
+        zero without the realism base mode.
+      seed: the twin's noise seed, or None.
     """
 
     reference: Reference
@@ -76,6 +71,8 @@ class Recording:
     force: np.ndarray
     yaw: np.ndarray
     fault: Fault | None = None
+    base: np.ndarray | None = None
+    seed: int | None = None
 
     @property
     def ticks(self) -> int:
@@ -122,63 +119,155 @@ def _substeps(model: mujoco.MjModel, rate_hz: float) -> int:
     return steps
 
 
-def _make_callback(twin: GantryTwin, controller: Controller, reference: Reference,
-                   substeps: int, buffers: dict[str, np.ndarray], done: list[int]
+@dataclasses.dataclass
+class _Loop:
+    """Everything the control callback calls, built once per run."""
+
+    rows: list[list[float]]
+    update: Callable[[list[float], list[float]], Any]
+    read: Callable[[int, list[float]], list[float]] | None = None
+    corrupt: Callable[[float, list[float]], list[float]] | None = None
+    check: Callable[[int, list[float], list[float], Any], None] | None = None
+    delay: Callable[[list[float]], list[float]] | None = None
+    stage: Callable[[], None] | None = None
+
+
+def _warning_fault(twin: GantryTwin, numbers: np.ndarray, k: int, dt: float) -> Fault:
+    """The MuJoCo warnings raised since the last tick, as a fault naming the axis."""
+    raised = [int(i) for i in np.flatnonzero(numbers)]
+    names = ", ".join(mujoco.mjtWarning(i).name.removeprefix("mjWARN_") for i in raised)
+    # The cause comes first in MuJoCo's order of computation: a bad control, then
+    # a bad acceleration; the bad qpos and qvel follow from them.
+    order = [mujoco.mjtWarning.mjWARN_BADCTRL, mujoco.mjtWarning.mjWARN_BADQACC]
+    cause = next((int(w) for w in order if numbers[w]), raised[0])
+    info = int(twin.data.warning[cause].lastinfo)
+    model, axis = twin.model, None
+    if cause == mujoco.mjtWarning.mjWARN_BADCTRL and 0 <= info < model.nu:
+        axis = _AXIS_OF[model.actuator(info).name]
+    elif 0 <= info < model.nv:
+        joint = model.joint(int(model.dof_jntid[info])).name
+        axis = _AXIS_OF.get(joint, joint)
+    what = "actuator" if cause == mujoco.mjtWarning.mjWARN_BADCTRL else "dof"
+    return Fault(f"MuJoCo warning {names} ({what} {info})", k * dt, "mujoco_warning", axis)
+
+
+_AXIS_OF = {"x1": "X1", "x2": "X2", "y": "Y", "F1": "X1", "F2": "X2", "Fy": "Y"}
+
+
+def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
+                   buffers: dict[str, np.ndarray], done: list[int]
                    ) -> Callable[[mujoco.MjModel, mujoco.MjData], None]:
     """The per-step hook: cheap on non-tick calls, no array allocation on ticks."""
     data = twin.data
     encoders = data.sensordata[twin.encoder_slice]  # views, made once
-    ctrl, qpos = data.ctrl, data.qpos
+    ctrl, qpos, warnings = data.ctrl, data.qpos, data.warning.number
     yaw_index = int(twin.model.joint("flex1").qposadr[0])
-    meas_buf, force_buf, yaw_buf = buffers["meas"], buffers["force"], buffers["yaw"]
-    rows = reference.rows()
-    update = controller.update
+    base_index = _base_index(twin)
+    meas_buf, force_buf = buffers["meas"], buffers["force"]
+    yaw_buf, base_buf = buffers["yaw"], buffers["base"]
+    rows, update, read, corrupt = loop.rows, loop.update, loop.read, loop.corrupt
+    check, delay, stage = loop.check, loop.delay, loop.stage
     period = _CALLS_PER_STEP.get(int(twin.model.opt.integrator), 1) * substeps
     countdown = 1
 
     def callback(model: mujoco.MjModel, d: mujoco.MjData) -> None:
         nonlocal countdown
+        if stage is not None:
+            stage()
         countdown -= 1
         if countdown:
             return
         countdown = period
         k = done[0]
-        meas = encoders.tolist()
-        ctrl[:] = update(rows[k], meas)
-        meas_buf[k] = encoders
-        force_buf[k] = ctrl
+        meas = encoders.tolist() if read is None else read(k, encoders.tolist())
+        row = rows[k]
+        force = update(row, meas)
+        if corrupt is not None:
+            force = corrupt(k * dt, force)
+        meas_buf[k] = meas
+        force_buf[k] = force
         yaw_buf[k] = qpos[yaw_index]
+        if base_index is not None:
+            base_buf[k] = qpos[base_index]
         done[0] = k + 1
+        try:
+            if warnings.any():
+                raise Trip(_warning_fault(twin, warnings, k, dt))
+            if check is not None:
+                check(k, row, meas, force)
+        except Trip:
+            ctrl[:] = 0.0  # every axis of the gantry stops together
+            raise
+        ctrl[:] = force if delay is None else delay(force)
 
     return callback
 
 
+def _base_index(twin: GantryTwin) -> int | None:
+    model = twin.model
+    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "base_x") < 0:
+        return None
+    return int(model.joint("base_x").qposadr[0])
+
+
+def _loop(twin: GantryTwin, controller: Controller, reference: Reference, dt: float,
+          limits: Limits | None, injection: Injection | None) -> tuple[_Loop, AxisForces | None]:
+    realism, n = twin.realism, len(reference.time)
+    loop = _Loop(rows=reference.rows(), update=controller.update)
+    if realism.encoder is not None:
+        noise = twin.rng.normal(0.0, realism.encoder.noise, (n, 3))
+        loop.read = Encoders(realism.encoder, noise, dt).read
+    if realism.drive is not None and realism.drive.delay_ticks:
+        loop.delay = CommandDelay(realism.drive.delay_ticks).push
+    if limits is not None:
+        loop.check = Supervisor(limits, twin.force_limits, dt).check
+    forces = None
+    external = injection.external() if injection is not None else None
+    if realism.cogging is not None or realism.friction is not None or external is not None:
+        forces = AxisForces(twin.model, twin.data, twin.params, realism.cogging,
+                            realism.friction)
+        forces.external = external
+        loop.stage = forces.apply
+    if injection is not None:
+        injection.corrupt_setpoints(loop.rows, dt)
+        loop.corrupt = injection.force()
+    return loop, forces
+
+
 def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
-             control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ, chunk_ticks: int = 500
-             ) -> Recording:
+             control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ, chunk_ticks: int = 500,
+             limits: Limits | None = None, injection: Injection | None = None) -> Recording:
     """Runs ``controller`` on ``twin`` along ``reference``, one tick per sample.
 
-    The stage starts at rest at the first reference sample. MuJoCo warnings
-    (bad qacc, ...) and exceptions raised by the controller stop the run
-    cleanly; the returned recording then holds the ticks before the fault.
+    The stage starts at rest at the first reference sample. A supervision
+    trip, a MuJoCo warning (bad qacc, ...) or an exception raised by the
+    controller stops the run cleanly; the returned recording then holds the
+    ticks up to the fault (the tripping tick included) and names it.
 
     Args:
-      twin: the machine (its state is reset).
+      twin: the machine (its state is reset; its realism applies).
       controller: the control law, called from the MuJoCo control callback.
       reference: set-points sampled at ``control_rate_hz``.
       control_rate_hz: control rate, Hz; the physics timestep must divide it.
-      chunk_ticks: ticks stepped in C between two checks for warnings.
+      chunk_ticks: ticks stepped in C between two checks of the state.
+      limits: supervision limits; None runs unsupervised.
+      injection: a fault to inject, or None.
     """
     _refuse_if_busy()  # before any mj_forward would call the foreign hook
     substeps = _substeps(twin.model, control_rate_hz)
-    if not np.allclose(np.diff(reference.time[:2]), 1.0 / control_rate_hz):
+    dt = 1.0 / control_rate_hz
+    if not np.allclose(np.diff(reference.time[:2]), dt):
         raise ValueError("reference is not sampled at the control rate")
     n = len(reference.time)
-    buffers = {"meas": np.zeros((n, 6)), "force": np.zeros((n, 3)), "yaw": np.zeros(n)}
+    buffers = {"meas": np.zeros((n, 6)), "force": np.zeros((n, 3)), "yaw": np.zeros(n),
+               "base": np.zeros(n)}
     done = [0]
+    loop, forces = _loop(twin, controller, reference, dt, limits, injection)
+    if forces is not None:
+        forces.reset()
     twin.reset(*reference.position[0])
     controller.reset()
-    callback = _make_callback(twin, controller, reference, substeps, buffers, done)
+    callback = _make_callback(twin, loop, substeps, dt, buffers, done)
     fault = None
     model, data = twin.model, twin.data
     with _installed(callback):
@@ -186,17 +275,22 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
             while done[0] < n:
                 with twin.physics.check_invalid_state():
                     mujoco.mj_step(model, data, nstep=min(chunk_ticks, n - done[0]) * substeps)
+        except Trip as trip:
+            fault = trip.fault
         except PhysicsError as error:
-            fault = Fault(f"MuJoCo: {error}".splitlines()[0], _last_tick(done, control_rate_hz))
+            fault = Fault(f"MuJoCo: {error}".splitlines()[0], _last_tick(done, dt),
+                          "mujoco_error")
         except Exception as error:
-            fault = Fault(f"controller {type(error).__name__}: {error}",
-                          _last_tick(done, control_rate_hz))
+            fault = Fault(f"controller {type(error).__name__}: {error}", _last_tick(done, dt))
+    if forces is not None:
+        forces.reset()
+        data.qfrc_applied[:] = 0.0
     k = done[0]
     meas = buffers["meas"][:k]
     return Recording(reference=reference, time=reference.time[:k], position=meas[:, :3],
                      velocity=meas[:, 3:], force=buffers["force"][:k], yaw=buffers["yaw"][:k],
-                     fault=fault)
+                     fault=fault, base=buffers["base"][:k], seed=twin.seed)
 
 
-def _last_tick(done: list[int], rate_hz: float) -> float:
-    return max(done[0] - 1, 0) / rate_hz
+def _last_tick(done: list[int], dt: float) -> float:
+    return max(done[0] - 1, 0) * dt

@@ -14,6 +14,24 @@ __all__ = ["SCENARIOS", "STROKE_M", "Ballbar", "PointToPoint", "Scenario", "get_
 
 STROKE_M = 0.2
 """Half stroke of X1, X2 and Y: positions stay within +-0.2 m (section 2.4)."""
+V_MAX_M_S = 2.0
+"""Velocity limit of the machine's axes, m/s (section 2.4)."""
+A_MAX_M_S2 = 20.0
+"""Acceleration limit of the machine's axes, m/s^2 (section 2.4)."""
+
+
+def _check_machine_limits(owner: PointToPoint | Ballbar, context: str) -> None:
+    """v_max and a_max within the machine's limits unless ``override_limits`` says otherwise."""
+    if not isinstance(owner.override_limits, bool):
+        raise ValueError(f"{context}'override_limits' must be true or false, "
+                         f"got {owner.override_limits!r}")
+    if owner.override_limits:
+        return
+    for key, limit, unit in (("v_max", V_MAX_M_S, "m/s"), ("a_max", A_MAX_M_S2, "m/s^2")):
+        if getattr(owner, key) > limit:
+            raise ValueError(f"{context}'{key}' = {getattr(owner, key)!r} {unit} is above the "
+                             f"machine's {limit:g} {unit} (set override_limits = true to "
+                             "allow it)")
 
 
 def _check_point(context: str, key: str, point: Any, margin: float = 0.0) -> tuple[float, float]:
@@ -40,6 +58,7 @@ class PointToPoint:
       v_max: m/s. a_max: m/s^2. jerk_time: s (0: trapezoidal velocity).
       settle_window: half-width of the band every axis must stay in to count as settled, m.
       dwell: time at rest after the move, s.
+      override_limits: allow v_max above 2 m/s and a_max above 20 m/s^2.
     """
 
     name: str
@@ -51,6 +70,7 @@ class PointToPoint:
     jerk_time: float
     settle_window: float
     dwell: float
+    override_limits: bool = False
     kind = "point_to_point"
 
     def __post_init__(self) -> None:
@@ -59,6 +79,7 @@ class PointToPoint:
             object.__setattr__(self, key, _check_point(context, key, getattr(self, key)))
         check_fields(self, positive=("v_max", "a_max", "settle_window"),
                      non_negative=("jerk_time", "dwell"), context=context)
+        _check_machine_limits(self, context)
 
     def reference(self, rate_hz: float) -> Reference:
         """Set-points of X1, X2, Y sampled at ``rate_hz``."""
@@ -77,6 +98,7 @@ class Ballbar:
       a_max: limit on the tool point's acceleration, m/s^2.
       laps: circles, the first accelerating and the last decelerating.
       settle_window: m. dwell: s after the last lap.
+      override_limits: as for :class:`PointToPoint`.
     """
 
     name: str
@@ -88,12 +110,14 @@ class Ballbar:
     settle_window: float
     dwell: float
     laps: int = 3
+    override_limits: bool = False
     kind = "ballbar"
 
     def __post_init__(self) -> None:
         context = f"scenario '{self.name}': "
         check_fields(self, positive=("radius", "v_max", "a_max", "settle_window"),
                      non_negative=("dwell",), context=context)
+        _check_machine_limits(self, context)
         center = _check_point(context, "center", self.center, margin=self.radius)
         object.__setattr__(self, "center", center)
         try:
@@ -142,9 +166,10 @@ SCENARIOS: dict[str, Scenario] = {
 
 _KEYS = {
     "point_to_point": (PointToPoint, ("name", "kind", "start", "end", "v_max", "a_max",
-                                      "jerk_time", "settle_window", "dwell"), ("description",)),
+                                      "jerk_time", "settle_window", "dwell"),
+                       ("description", "override_limits")),
     "ballbar": (Ballbar, ("name", "kind", "center", "radius", "v_max", "a_max",
-                          "settle_window", "dwell"), ("description", "laps")),
+                          "settle_window", "dwell"), ("description", "laps", "override_limits")),
 }
 
 
@@ -159,6 +184,8 @@ def _from_mapping(values: dict[str, Any]) -> Scenario:
     missing = [key for key in required if key not in values]
     if missing:
         raise ValueError(f"missing key '{missing[0]}'")
+    if not isinstance(values.get("description", ""), str):
+        raise ValueError(f"key 'description' must be a string, got {values['description']!r}")
     if not isinstance(values["name"], str) or not values["name"]:
         raise ValueError(f"key 'name' must be a non-empty string, got {values['name']!r}")
     fields = {key: value for key, value in values.items() if key != "kind"}

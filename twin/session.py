@@ -7,11 +7,14 @@ from typing import Any
 
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller, make_controller
 from gantry_twin.models import TABLE_I, GantryParameters
+from gantry_twin.models.realism import EXACT, Realism
 
+from .injection import Injection
 from .machine import GantryTwin
 from .metrics import circle_metrics, compute_metrics
 from .runner import DEFAULT_CONTROL_RATE_HZ, Recording, simulate
 from .scenarios import Scenario
+from .supervision import DEFAULT_LIMITS, Limits, saturated_time
 
 __all__ = ["RunResult", "run_scenario"]
 
@@ -26,6 +29,7 @@ class RunResult:
       params: the machine's parameters.
       recording: per-tick data up to the end or the fault.
       metrics: :func:`twin.metrics.compute_metrics` of the recording.
+      realism: the phenomena the machine had.
     """
 
     scenario: Scenario
@@ -33,17 +37,20 @@ class RunResult:
     params: GantryParameters
     recording: Recording
     metrics: dict[str, Any]
+    realism: Realism = EXACT
 
     def as_json(self) -> dict[str, Any]:
-        """``{"scenario", "controller", "params", "metrics"[, "fault"]}``."""
+        """``{"scenario", "controller", "params", "realism", "seed", "metrics"[, "fault"]}``."""
         out: dict[str, Any] = {
             "scenario": self.scenario.name,
             "controller": self.controller.name,
             "params": self.params.as_dict(),
+            "realism": self.realism.as_dict(),
+            "seed": self.recording.seed,
             "metrics": self.metrics,
         }
         if self.recording.fault is not None:
-            out["fault"] = dataclasses.asdict(self.recording.fault)
+            out["fault"] = self.recording.fault.as_json()
         return out
 
 
@@ -51,8 +58,10 @@ def run_scenario(scenario: Scenario, controller_name: str = "independent", *,
                  params: GantryParameters = TABLE_I,
                  model_params: GantryParameters | None = None,
                  control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
-                 bandwidth: Bandwidth = DEFAULT_BANDWIDTH) -> RunResult:
-    """Runs ``scenario`` on the twin built from ``params``.
+                 bandwidth: Bandwidth = DEFAULT_BANDWIDTH, realism: Realism = EXACT,
+                 seed: int | None = None, limits: Limits | None = DEFAULT_LIMITS,
+                 injection: Injection | None = None) -> RunResult:
+    """Runs ``scenario`` on the twin built from ``params``, supervised.
 
     Args:
       scenario: what to run.
@@ -61,14 +70,20 @@ def run_scenario(scenario: Scenario, controller_name: str = "independent", *,
       model_params: what the controller believes; ``params`` by default.
       control_rate_hz: control rate, Hz.
       bandwidth: feedback specification of the controller.
+      realism: un-modelled phenomena of the machine. seed: its noise seed
+        (drawn and recorded when None and realism is on).
+      limits: supervision limits (None: unsupervised). injection: a fault to inject.
     """
-    twin = GantryTwin(params)
+    twin = GantryTwin(params, realism=realism, seed=seed)
     controller = make_controller(controller_name, model_params or params,
                                  1.0 / control_rate_hz, twin.force_limits, bandwidth)
     reference = scenario.reference(control_rate_hz)
-    recording = simulate(twin, controller, reference, control_rate_hz=control_rate_hz)
+    recording = simulate(twin, controller, reference, control_rate_hz=control_rate_hz,
+                         limits=limits, injection=injection)
     metrics = compute_metrics(recording, scenario.settle_window)
+    metrics["saturated_s"] = saturated_time(recording.force, twin.force_limits,
+                                            1.0 / control_rate_hz)
     if scenario.kind == "ballbar" and recording.ticks:
         metrics.update(circle_metrics(recording, scenario.center, scenario.radius,
                                       twin.rail_spacing))
-    return RunResult(scenario, controller, params, recording, metrics)
+    return RunResult(scenario, controller, params, recording, metrics, realism)

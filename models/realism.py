@@ -1,0 +1,287 @@
+"""What the paper's model leaves out (section 2.4), as switchable parameter sets.
+
+Every phenomenon is off unless its section is present, so the exact twin
+stays exact. ``models/realism_paper.toml`` holds all of them with the values
+the paper states or implies, each with its source or reasoning.
+
+A realism TOML file has one table per phenomenon, every key required::
+
+    [base]            # the rails on a base with its first mode along X
+    [cogging]         # PMLSM detent force on X1, X2, Y
+    [friction]        # Coulomb and viscous friction varying along the stroke
+    [encoder]         # quantisation and noise of the linear encoders
+    [drive]           # force loop: first-order lag and computation delay
+    [saturation]      # motor force clamped at the drive's peak force
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+from collections.abc import Mapping
+from typing import Any
+
+from .validation import NON_NEGATIVE, POSITIVE, check_number, read_toml
+
+__all__ = [
+    "EXACT",
+    "PAPER_REALISM_TOML",
+    "PHENOMENA",
+    "BaseMode",
+    "Cogging",
+    "Drive",
+    "Encoder",
+    "FrictionVariation",
+    "Realism",
+    "RealismFileError",
+    "Saturation",
+    "load_realism",
+    "parse_realism",
+]
+
+PAPER_REALISM_TOML = pathlib.Path(__file__).resolve().parent / "realism_paper.toml"
+
+
+class RealismFileError(ValueError):
+    """A realism file or preset could not be used; the message names file and key."""
+
+
+def _triple(key: str, value: Any, rule: str, context: str) -> tuple[float, float, float]:
+    if not isinstance(value, list | tuple) or len(value) != 3:
+        raise ValueError(f"{context}'{key}' must be [X1, X2, Y], got {value!r}")
+    return tuple(check_number(key, v, rule, context) for v in value)  # type: ignore[return-value]
+
+
+def _checked(owner: Any, rules: Mapping[str, str], triples: Mapping[str, str] = {}) -> None:
+    context = f"[{owner.section}] "
+    for key, rule in rules.items():
+        object.__setattr__(owner, key, check_number(key, getattr(owner, key), rule, context))
+    for key, rule in triples.items():
+        object.__setattr__(owner, key, _triple(key, getattr(owner, key), rule, context))
+
+
+@dataclasses.dataclass(frozen=True)
+class BaseMode:
+    """The base's first mode along X: a base body on a spring under the rails.
+
+    Attributes:
+      frequency_hz: natural frequency with the stage locked to it, Hz.
+      modal_mass: mass of the base that vibrates, kg.
+      damping_ratio: modal damping ratio, 1.
+    """
+
+    frequency_hz: float = 37.7
+    modal_mass: float = 300.0
+    damping_ratio: float = 0.02
+    section = "base"
+
+    def __post_init__(self) -> None:
+        _checked(self, {"frequency_hz": POSITIVE, "modal_mass": POSITIVE,
+                        "damping_ratio": NON_NEGATIVE})
+
+    @property
+    def stiffness(self) -> float:
+        """Spring of the base, N/m: modal_mass (2 pi f)^2."""
+        return self.modal_mass * (2.0 * math.pi * self.frequency_hz) ** 2
+
+    @property
+    def damping(self) -> float:
+        """Viscous damping of the base, N/(m/s): 2 zeta m omega."""
+        return 2.0 * self.damping_ratio * self.modal_mass * 2.0 * math.pi * self.frequency_hz
+
+
+@dataclasses.dataclass(frozen=True)
+class Cogging:
+    """Detent force of iron-core PMLSMs: F_i = A_i sin(2 pi q_i / pitch + phase_i).
+
+    Attributes:
+      amplitude: A for X1, X2, Y, N.
+      pitch: spatial period of the detent force (the magnet pole pitch), m.
+      phase: phase of each magnet track at q = 0, rad.
+    """
+
+    amplitude: tuple[float, float, float] = (8.0, 8.0, 5.0)
+    pitch: float = 0.024
+    phase: tuple[float, float, float] = (0.0, 1.3, 0.4)
+    section = "cogging"
+
+    def __post_init__(self) -> None:
+        _checked(self, {"pitch": POSITIVE}, {"amplitude": NON_NEGATIVE, "phase": "finite"})
+
+
+@dataclasses.dataclass(frozen=True)
+class FrictionVariation:
+    """Friction along the stroke: c(q) = c (1 + amplitude sin(2 pi q / wavelength + phase)).
+
+    Scales both the Coulomb and the viscous coefficient of X1, X2 and Y.
+
+    Attributes:
+      amplitude: relative variation, 1 (below 1, so friction stays positive).
+      wavelength: spatial period, m.
+      phase: phase of each axis at q = 0, rad.
+    """
+
+    amplitude: float = 0.08
+    wavelength: float = 0.1
+    phase: tuple[float, float, float] = (0.0, 2.1, 4.2)
+    section = "friction"
+
+    def __post_init__(self) -> None:
+        _checked(self, {"amplitude": NON_NEGATIVE, "wavelength": POSITIVE}, {"phase": "finite"})
+        if self.amplitude >= 1.0:
+            raise ValueError(f"[friction] 'amplitude' must be < 1, got {self.amplitude!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Encoder:
+    """Linear encoders: reading = floor((q + noise) / resolution) resolution.
+
+    Velocities are then the backward difference of the readings over one
+    control period, as a drive computes them.
+
+    Attributes:
+      resolution: one count, m.
+      noise: standard deviation of the white noise before quantisation, m.
+    """
+
+    resolution: float = 1e-7
+    noise: float = 3e-8
+    section = "encoder"
+
+    def __post_init__(self) -> None:
+        _checked(self, {"resolution": POSITIVE, "noise": NON_NEGATIVE})
+
+
+@dataclasses.dataclass(frozen=True)
+class Drive:
+    """The drives' force loop: F' = (F_cmd(t - delay) - F) 2 pi bandwidth.
+
+    Attributes:
+      bandwidth_hz: bandwidth of the first-order force (current) loop, Hz.
+      delay_ticks: computation delay, control periods (whole periods).
+    """
+
+    bandwidth_hz: float = 1000.0
+    delay_ticks: int = 1
+    section = "drive"
+
+    def __post_init__(self) -> None:
+        _checked(self, {"bandwidth_hz": POSITIVE})
+        ticks = self.delay_ticks
+        if isinstance(ticks, bool) or not isinstance(ticks, int) or not 0 <= ticks <= 100:
+            raise ValueError(f"[drive] 'delay_ticks' must be a whole number 0..100, got {ticks!r}")
+
+    @property
+    def time_constant(self) -> float:
+        """1 / (2 pi bandwidth), s."""
+        return 1.0 / (2.0 * math.pi * self.bandwidth_hz)
+
+
+@dataclasses.dataclass(frozen=True)
+class Saturation:
+    """Motor force saturation.
+
+    Attributes:
+      peak_force: peak force of the F1, F2, Fy drives, N; commands beyond are clamped.
+    """
+
+    peak_force: tuple[float, float, float] = (1500.0, 1500.0, 800.0)
+    section = "saturation"
+
+    def __post_init__(self) -> None:
+        _checked(self, {}, {"peak_force": POSITIVE})
+
+
+_SECTIONS: dict[str, type] = {cls.section: cls for cls in  # type: ignore[attr-defined]
+                              (BaseMode, Cogging, FrictionVariation, Encoder, Drive, Saturation)}
+PHENOMENA = tuple(_SECTIONS)
+"""Section names, one per phenomenon."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Realism:
+    """The phenomena switched on; ``None`` is off (the exact model)."""
+
+    base: BaseMode | None = None
+    cogging: Cogging | None = None
+    friction: FrictionVariation | None = None
+    encoder: Encoder | None = None
+    drive: Drive | None = None
+    saturation: Saturation | None = None
+
+    def __post_init__(self) -> None:
+        for name, cls in _SECTIONS.items():
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, cls):
+                raise ValueError(f"'{name}' must be a {cls.__name__} or None, got {value!r}")
+
+    @property
+    def active(self) -> tuple[str, ...]:
+        """Names of the phenomena switched on."""
+        return tuple(name for name in PHENOMENA if getattr(self, name) is not None)
+
+    def only(self, names: tuple[str, ...]) -> Realism:
+        """This set with every phenomenon not in ``names`` switched off."""
+        return Realism(**{name: getattr(self, name) if name in names else None
+                          for name in PHENOMENA})
+
+    def as_dict(self) -> dict[str, dict[str, Any]]:
+        """``{section: {key: value}}`` of the phenomena switched on (the TOML layout)."""
+        return {name: _as_plain(getattr(self, name)) for name in self.active}
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> Realism:
+        """Builds the set from ``{section: {key: value}}``; ``ValueError`` naming the key."""
+        unknown = sorted(set(values) - set(_SECTIONS))
+        if unknown:
+            raise ValueError(f"unknown section '{unknown[0]}' (known: {', '.join(PHENOMENA)})")
+        return cls(**{name: _section(name, table) for name, table in values.items()})
+
+
+def _as_plain(section: Any) -> dict[str, Any]:
+    return {field.name: (list(value) if isinstance(value := getattr(section, field.name), tuple)
+                         else value) for field in dataclasses.fields(section)}
+
+
+def _section(name: str, table: Any) -> Any:
+    cls = _SECTIONS[name]
+    if not isinstance(table, dict):
+        raise ValueError(f"'{name}' must be a table ([{name}]), got {table!r}")
+    keys = [field.name for field in dataclasses.fields(cls)]
+    unknown = sorted(set(table) - set(keys))
+    if unknown:
+        raise ValueError(f"[{name}] unknown key '{unknown[0]}' (known: {', '.join(keys)})")
+    missing = [key for key in keys if key not in table]
+    if missing:
+        raise ValueError(f"[{name}] missing key '{missing[0]}'")
+    return cls(**table)
+
+
+EXACT = Realism()
+"""No un-modelled phenomenon: the exact model of the paper."""
+
+
+def load_realism(path: str | pathlib.Path) -> Realism:
+    """Reads a realism TOML file; :class:`RealismFileError` naming the file and key."""
+    path = pathlib.Path(path)
+    values = read_toml(path, RealismFileError)
+    try:
+        return Realism.from_mapping(values)
+    except (ValueError, TypeError) as error:
+        raise RealismFileError(f"{path}: {error}") from None
+
+
+def parse_realism(text: str) -> Realism:
+    """``paper``, ``exact``, phenomena of the paper set (``base,encoder``), or a TOML file."""
+    if text == "exact":
+        return EXACT
+    names = tuple(part.strip() for part in text.split(","))
+    if text == "paper" or all(name in PHENOMENA for name in names):
+        paper = load_realism(PAPER_REALISM_TOML)
+        return paper if text == "paper" else paper.only(names)
+    path = pathlib.Path(text)
+    if path.suffix == ".toml" or path.exists():
+        return load_realism(path)
+    raise RealismFileError(f"--realism {text!r}: not 'paper', 'exact', a list of "
+                           f"{', '.join(PHENOMENA)}, or a .toml file")

@@ -1,0 +1,114 @@
+"""The realism phenomena that act in the control loop rather than in the MJCF.
+
+The base mode, the force loop's lag and saturation are MJCF structure
+(``twin.build.apply_realism``). What is here runs from the control callback:
+
+- :class:`Encoders`: quantised, noisy readings and velocities by backward
+  difference, once per tick;
+- :class:`CommandDelay`: the drives apply a command whole control periods late;
+- :class:`AxisForces`: detent force and the position-dependent part of the
+  friction, evaluated at every integrator stage (RK4 calls the hook at each),
+  written to ``qfrc_applied`` and ``dof_frictionloss``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable, Sequence
+
+import mujoco
+import numpy as np
+
+from gantry_twin.models import GantryParameters
+from gantry_twin.models.realism import Cogging, Encoder, FrictionVariation
+
+__all__ = ["JOINTS", "AxisForces", "CommandDelay", "Encoders"]
+
+JOINTS = ("x1", "x2", "y")
+"""The three driven joints, in actuator order."""
+_TWO_PI = 2.0 * math.pi
+
+
+class Encoders:
+    """Linear encoders: counts of ``resolution`` after additive white noise.
+
+    Args:
+      encoder: resolution and noise.
+      noise: the noise of every tick, m, shape (n, 3), drawn before the run.
+      dt: control period, s (velocity = count difference / dt).
+    """
+
+    def __init__(self, encoder: Encoder, noise: np.ndarray, dt: float) -> None:
+        self._resolution = encoder.resolution
+        self._noise = noise.tolist()
+        self._dt = dt
+        self._last: list[float] | None = None
+
+    def read(self, k: int, true: Sequence[float]) -> list[float]:
+        """Tick ``k``: [x1, x2, y, vx1, vx2, vy] from the true joint positions."""
+        res, noise = self._resolution, self._noise[k]
+        position = [math.floor((true[i] + noise[i]) / res) * res for i in range(3)]
+        last = position if self._last is None else self._last
+        self._last = position
+        return position + [(position[i] - last[i]) / self._dt for i in range(3)]
+
+
+class CommandDelay:
+    """A first-in first-out line of ``ticks`` control periods, initially zero force."""
+
+    def __init__(self, ticks: int) -> None:
+        self._line: deque[list[float]] = deque([[0.0, 0.0, 0.0]] * ticks)
+
+    def push(self, force: list[float]) -> list[float]:
+        """Enters this tick's command; returns the one the drives apply now."""
+        self._line.append(force)
+        return self._line.popleft()
+
+
+class AxisForces:
+    """Detent force and friction varying along the stroke on X1, X2 and Y.
+
+    The viscous part is exact at each stage (a force in ``qfrc_applied``);
+    the Coulomb part changes ``dof_frictionloss``, which MuJoCo reads when
+    it builds the constraints, one integrator stage (25 us) before the
+    callback: the factor moves by far less than 0.1 % in that time.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: GantryParameters,
+                 cogging: Cogging | None, friction: FrictionVariation | None) -> None:
+        self._qpos = [int(model.joint(name).qposadr[0]) for name in JOINTS]
+        self._dofs = [int(model.joint(name).dofadr[0]) for name in JOINTS]
+        self._data = data
+        self._frictionloss = model.dof_frictionloss
+        self._coulomb = (params.c_c1, params.c_c2, params.c_cy)
+        self._viscous = (params.c_g1, params.c_g2, params.c_y)
+        self._cogging = cogging
+        self._friction = friction
+        self.external: Callable[[float, int], float] | None = None
+        """Extra force on a joint, N, as a function of (time, axis index): fault injection."""
+
+    def reset(self) -> None:
+        """Nominal friction back in the model (before a run or after it)."""
+        for i, dof in enumerate(self._dofs):
+            self._frictionloss[dof] = self._coulomb[i]
+
+    def apply(self) -> None:
+        """Writes this stage's forces; called at every control-callback invocation."""
+        d = self._data
+        qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
+        cogging, friction, external = self._cogging, self._friction, self.external
+        for i in range(3):
+            q, dof = qpos[self._qpos[i]], self._dofs[i]
+            force = 0.0
+            if cogging is not None:
+                force = cogging.amplitude[i] * math.sin(_TWO_PI * q / cogging.pitch
+                                                        + cogging.phase[i])
+            if friction is not None:
+                change = friction.amplitude * math.sin(_TWO_PI * q / friction.wavelength
+                                                       + friction.phase[i])
+                force -= self._viscous[i] * change * qvel[dof]
+                self._frictionloss[dof] = self._coulomb[i] * (1.0 + change)
+            if external is not None:
+                force += external(d.time, i)
+            applied[dof] = force
