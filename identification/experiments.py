@@ -48,6 +48,8 @@ class Bench:
       stroke: usable half stroke of X1, X2 and Y, m.
       yaw_limit: largest yaw the experiments use, rad (X1 - X2 = +-58 mm at L_b = 0.725 m).
       v_max, a_max: the machine's velocity and acceleration limits, m/s, m/s^2.
+      interval: ticks averaged per fitted sample (``Signals.from_recording``);
+        1 for exact encoders, more when their noise would bias the fits.
     """
 
     twin: GantryTwin
@@ -60,6 +62,7 @@ class Bench:
     yaw_limit: float = 0.08
     v_max: float = 2.0
     a_max: float = 20.0
+    interval: int = 1
 
     @property
     def settle(self) -> float:
@@ -78,6 +81,10 @@ class Bench:
         if np.any(np.abs(recording.force) >= 0.999 * np.array(self.twin.force_limits)):
             raise SaturationError("a motor saturated during an identification run")
         return recording
+
+    def signals(self, recording: Recording) -> Signals:
+        """What the fits see of ``recording``, averaged over ``interval`` ticks."""
+        return Signals.from_recording(recording, self.rail_spacing, self.interval)
 
     def cycle_accelerations(self, travel: float) -> tuple[float, ...]:
         """Accelerations of constant-acceleration cycles over ``travel`` (m) within the limits.
@@ -202,7 +209,7 @@ def y_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
     program = _program(bench, y=-bench.stroke)
     _back_and_forth(program, "y", _speeds(bench, accel, 2.0 * bench.stroke), accel, bench)
     recording = bench.run(program)
-    signals = Signals.from_recording(recording, bench.rail_spacing)
+    signals = bench.signals(recording)
     rows = _rows(signals, program, ["cruise"], (2,), bench.settle, moving=(2,))
     v = signals.velocity[rows, 2]
     fit = least_squares({"c_cy": np.sign(v), "c_y": v}, signals.force[rows, 2], plot="c_y")
@@ -217,7 +224,7 @@ def x_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
     program = _program(bench, -bench.stroke, -bench.stroke)
     _back_and_forth(program, "x", _speeds(bench, accel, 2.0 * bench.stroke), accel, bench)
     recording = bench.run(program)
-    signals = Signals.from_recording(recording, bench.rail_spacing)
+    signals = bench.signals(recording)
     rows = _rows(signals, program, ["cruise"], (0, 1), bench.settle, moving=(0, 1))
     fits, estimates = {}, {}
     for axis, (coulomb, viscous) in enumerate((("c_c1", "c_g1"), ("c_c2", "c_g2"))):
@@ -250,7 +257,7 @@ def yaw_fixed_angles(bench: Bench, known: Known, angles: int = 7) -> ExperimentR
             theta = target
     program.add(Move(bench.yaw_delta(theta, 0.0), 0.05, 1.0))
     recording = bench.run(program)
-    signals = Signals.from_recording(recording, bench.rail_spacing)
+    signals = bench.signals(recording)
     rows = _rows(signals, program, ["hold"], (0, 1), bench.settle)
     side = np.concatenate([np.full(len(signals.window(p.start, p.end, bench.settle)), p.tag)
                            for p in program.phases if p.kind == "hold" and p.axes == (0, 1)])
@@ -269,7 +276,7 @@ def yaw_constant_rate(bench: Bench, known: Known) -> ExperimentResult:
     program = _program(bench, start[0], start[1])
     _back_and_forth(program, "yaw", _speeds(bench, accel, span), accel, bench)
     recording = bench.run(program)
-    signals = Signals.from_recording(recording, bench.rail_spacing)
+    signals = bench.signals(recording)
     rows = _rows(signals, program, ["cruise"], (0, 1), bench.settle, moving=(0, 1))
     target = _yaw_residual(signals, {**known, "c_b": Estimate(0.0, 0.0, "")})[rows]
     fit = least_squares({"c_b": signals.omega[rows], "offset": np.ones(len(rows))}, target)
@@ -291,7 +298,7 @@ def yaw_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     # the spring torque K Θ, which the fit removes with the known k_b.
     _triangles(program, "yaw", [0.25 * a for a in bench.cycle_accelerations(travel)], travel)
     recording = bench.run(program)
-    signals = Signals.from_recording(recording, bench.rail_spacing)
+    signals = bench.signals(recording)
     rows = _rows(signals, program, ["accelerate", "decelerate"], (0, 1), 0.0, moving=(0, 1))
     fit = least_squares({"J_theta": signals.alpha[rows], "offset": np.ones(len(rows))},
                         _yaw_residual(signals, known)[rows])
@@ -305,7 +312,7 @@ def x_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     program = _program(bench, -bench.stroke, -bench.stroke)
     _triangles(program, "x", bench.cycle_accelerations(2.0 * bench.stroke), 2.0 * bench.stroke)
     recording = bench.run(program)
-    signals = Signals.from_recording(recording, bench.rail_spacing)
+    signals = bench.signals(recording)
     rows = _rows(signals, program, ["accelerate", "decelerate"], (0, 1), 0.0, moving=(0, 1))
     friction = _carriage_friction(signals, known)
     accel = signals.acceleration[rows, :2].mean(axis=1)
@@ -337,7 +344,7 @@ def y_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     glide_end = program.add(Move((2.0 * bench.stroke, 2.0 * bench.stroke, 0.0), glide_speed, 0.5))
     _triangles(program, "y", accels, travel, after=glide_end - cycle - 0.2)
     recording = bench.run(program)
-    signals = Signals.from_recording(recording, bench.rail_spacing)
+    signals = bench.signals(recording)
     rows = _rows(signals, program, ["accelerate", "decelerate"], (2,), 0.0, moving=(0, 1, 2))
     rows = rows[np.abs(signals.acceleration[rows, :2].mean(axis=1)) < 0.05]  # X gliding
     ones = np.ones(len(rows))

@@ -53,17 +53,29 @@ class Signals:
     rail_spacing: float
 
     @classmethod
-    def from_recording(cls, recording: Recording, rail_spacing: float) -> Signals:
-        """Encoder positions and velocities and commanded forces only."""
-        dt = float(recording.time[1] - recording.time[0])
-        pos, vel = recording.position, recording.velocity
+    def from_recording(cls, recording: Recording, rail_spacing: float,
+                       interval: int = 1) -> Signals:
+        """Encoder positions and velocities and commanded forces only.
+
+        Args:
+          recording: the run.
+          rail_spacing: L_b, m.
+          interval: ticks per interval. Over N ticks the mean force still pairs
+            exactly with the mean acceleration (v_K+N - v_K) / (N dt), while
+            the encoder noise in that acceleration falls as 1 / N: regressing
+            on a noisy acceleration would bias every mass low.
+        """
+        n = (recording.ticks - 1) // interval
+        dt = float(recording.time[1] - recording.time[0]) * interval
+        edges = slice(0, n * interval + 1, interval)
+        pos, vel = recording.position[edges], recording.velocity[edges]
         theta_k = np.arcsin((pos[:, 0] - pos[:, 1]) / rail_spacing)
         theta = 0.5 * (theta_k[1:] + theta_k[:-1])
         cos = np.cos(theta)
         omega_k = (vel[:, 0] - vel[:, 1]) / (rail_spacing * np.cos(theta_k))
-        force = recording.force[:-1]
+        force = recording.force[: n * interval].reshape(n, interval, 3).mean(axis=1)
         return cls(
-            time=recording.time[:-1],
+            time=recording.time[: n * interval : interval],
             force=force,
             position=0.5 * (pos[1:] + pos[:-1]),
             velocity=0.5 * (vel[1:] + vel[:-1]),

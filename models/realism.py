@@ -66,7 +66,8 @@ class BaseMode:
     """The base's first mode along X: a base body on a spring under the rails.
 
     Attributes:
-      frequency_hz: natural frequency with the stage locked to it, Hz.
+      frequency_hz: natural frequency of the base on its spring, Hz (the
+        carriages slide on it: only friction and the motors couple them).
       modal_mass: mass of the base that vibrates, kg.
       damping_ratio: modal damping ratio, 1.
     """

@@ -111,12 +111,26 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 def _cmd_paper(args: argparse.Namespace) -> int:
     from .paper import claims_table
 
-    runs = experiments_with_progress(machine_params(args.params), believed_params(args))
+    params, model = machine_params(args.params), believed_params(args)
+    machine = realism_options(args)
+    runs = experiments_with_progress(params, model)
     rows = claims_table(runs)
     report.print_claims(rows)
+    payload: dict[str, Any] = {"claims": rows}
+    faulted = [run for by_controller in runs.values() for run in by_controller.values()]
+    if machine["realism"].active:
+        real = experiments_with_progress(params, model, **machine)
+        payload["claims_realism"] = claims_table(real)
+        payload["realism"], payload["seed"] = machine["realism"].as_dict(), machine["seed"]
+        print(f"\nunder realism ({', '.join(machine['realism'].active)}):")
+        report.print_claims(payload["claims_realism"])
+        print("\nthe paper, the exact twin and the twin with realism (reduction, decoupled "
+              "against independent):")
+        report.print_claim_columns(rows, payload["claims_realism"])
+        faulted += [run for by_controller in real.values() for run in by_controller.values()]
     if args.json is not None:
-        write_json(args.json, {"claims": rows})
-    return report_faults([run for by_controller in runs.values() for run in by_controller.values()])
+        write_json(args.json, payload)
+    return report_faults(faulted)
 
 
 def _cmd_gains(args: argparse.Namespace) -> int:
@@ -317,8 +331,9 @@ def _parser() -> _Parser:
                          choices=sorted(set(CONTROLLERS) - {"decoupled"}))
     compare.set_defaults(func=_cmd_compare)
 
-    _command(sub, "paper", "the paper's claims measured on the twin", _cmd_paper, model=True,
-             json_help="write the claims table as JSON")
+    add_realism_options(_command(sub, "paper", "the paper's claims measured on the twin",
+                                 _cmd_paper, model=True,
+                                 json_help="write the claims table as JSON"))
     _add_rate(_command(sub, "gains", "every controller's gains and their design rule",
                        _cmd_gains))
 

@@ -224,19 +224,22 @@ def identify_with_progress(params: GantryParameters, realism: Realism = EXACT,
 
     from .machine import GantryTwin
 
-    bench = Bench(GantryTwin(params, realism=realism, seed=seed), params.L_b, params.L_h)
+    # Noisy encoders: fit 2 ms means (20 ticks), as an engineer filters such data.
+    interval = 1 if realism.encoder is None else 20
+    bench = Bench(GantryTwin(params, realism=realism, seed=seed), params.L_b, params.L_h,
+                  interval=interval)
     return with_progress(len(EXPERIMENTS), "identification", "experiment",
                           lambda done: run_campaign(bench, progress=done))
 
 
 def experiments_with_progress(params: GantryParameters,
-                              model: GantryParameters | None = None) -> Any:
+                              model: GantryParameters | None = None, **machine: Any) -> Any:
     """The paper's three experiments with every controller, under a progress bar."""
     from .paper import CLAIMS, CONTROLLERS, run_experiments
 
     total = len({claim.scenario for claim in CLAIMS}) * len(CONTROLLERS)
     return with_progress(total, "experiments", "run",
-                          lambda done: run_experiments(params, model, progress=done))
+                          lambda done: run_experiments(params, model, progress=done, **machine))
 
 
 def sysid_rows(params: GantryParameters, campaign: Any) -> dict[str, Any]:

@@ -106,11 +106,6 @@ class GantryTwin:
             # Cross-arm hinged at carriage 1: its far end sits L_b (1 - cos Θ) short.
             qpos["transverse2"] = -self.rail_spacing * (1.0 - math.cos(theta))
 
-    def base_offset(self) -> float:
-        """Displacement of the base along X, m (0 without the base mode)."""
-        names = self.physics.named.data.qpos.axes.row.names
-        return float(self.physics.named.data.qpos["base_x"]) if "base_x" in names else 0.0
-
     def yaw(self) -> float:
         """Cross-arm yaw Θ, rad (the flexure-1 angle)."""
         return float(self.physics.named.data.qpos["flex1"])

@@ -57,11 +57,12 @@ CLAIMS = (
 def run_experiments(params: GantryParameters = TABLE_I,
                     model_params: GantryParameters | None = None,
                     bandwidth: Bandwidth = DEFAULT_BANDWIDTH,
-                    progress: Callable[[str], None] | None = None
+                    progress: Callable[[str], None] | None = None, **machine: Any
                     ) -> dict[str, dict[str, RunResult]]:
     """Every scenario the claims use, with every controller: {scenario: {controller: run}}.
 
-    ``progress`` is called with "scenario controller" after each run.
+    ``progress`` is called with "scenario controller" after each run;
+    ``machine`` (``realism``, ``seed``) goes to :func:`run_scenario`.
     """
     runs: dict[str, dict[str, RunResult]] = {}
     for name in dict.fromkeys(claim.scenario for claim in CLAIMS):
@@ -69,7 +70,7 @@ def run_experiments(params: GantryParameters = TABLE_I,
         for controller in CONTROLLERS:
             runs[name][controller] = run_scenario(SCENARIOS[name], controller, params=params,
                                                   model_params=model_params,
-                                                  bandwidth=bandwidth)
+                                                  bandwidth=bandwidth, **machine)
             if progress is not None:
                 progress(f"{name} {controller}")
     return runs

@@ -84,6 +84,13 @@ def print_claims(rows: Sequence[dict[str, Any]]) -> None:
                                "decoupled", "vs independent", "vs independent-pid", "holds"))
 
 
+def print_claim_columns(exact: Sequence[dict[str, Any]], real: Sequence[dict[str, Any]]) -> None:
+    """One row per claim: the paper, the exact twin, the twin with realism."""
+    table = [(a["claim"], a["paper"], _percent(a["reduction_vs_independent"]),
+              _percent(b["reduction_vs_independent"])) for a, b in zip(exact, real, strict=True)]
+    print_table(table, header=("claim", "paper", "twin exact", "twin with realism"))
+
+
 def print_fidelity(report: dict[str, Any]) -> None:
     """``gantry-twin verify``: twin against the analytic model."""
     print("twin against the analytic model (friction off for M and w2; Y held for w2)")
