@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import pathlib
 
 import mujoco
 import numpy as np
@@ -201,3 +202,21 @@ def test_every_controller_runs_the_paper_realism() -> None:
         controller = make_controller(name, TABLE_I, 1e-4, twin.force_limits)
         recording = simulate(twin, controller, SCENARIOS["ballbar"].reference(1e4))
         assert recording.fault is None
+
+
+def test_identification_with_encoder_noise_stays_within_3_percent(tmp_path: pathlib.Path) -> None:
+    import json
+
+    from gantry_twin.twin.cli import main
+
+    out = tmp_path / "identified.json"
+    assert main(["identify", "--realism", "encoder", "--seed", "1", "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())["parameters"]
+    for key, row in rows.items():
+        if row["true"] == 0.0:
+            continue
+        # J_h: eq. (21) alone allows its 5.2 % (see the exact campaign's test).
+        bound = row.get("eq21_allowance", 0.0) + 0.03 if key == "J_h" else 0.03
+        assert abs(row["rel_error"]) < bound, key
+    # The noise shows in the standard errors: the exact campaign's m_1 std error is 0.02 kg.
+    assert rows["m_1"]["std_error"] > 0.05
