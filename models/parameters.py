@@ -12,7 +12,7 @@ import pathlib
 from collections.abc import Mapping
 from typing import Any
 
-from .validation import FINITE, NON_NEGATIVE, POSITIVE, check_number, read_toml
+from .validation import FINITE, NON_NEGATIVE, POSITIVE, check_keys, check_number, read_toml
 
 __all__ = [
     "TABLE_I",
@@ -94,12 +94,7 @@ class GantryParameters:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> GantryParameters:
         """Builds a parameter set from a mapping holding every Table I key once."""
-        unknown = sorted(set(values) - set(_FIELDS))
-        if unknown:
-            raise ValueError(f"unknown parameter '{unknown[0]}'")
-        missing = [key for key in _FIELDS if key not in values]
-        if missing:
-            raise ValueError(f"missing parameter '{missing[0]}'")
+        check_keys(values, _FIELDS, "parameter")
         return cls(**{key: values[key] for key in _FIELDS})
 
     def as_dict(self) -> dict[str, float]:

@@ -22,7 +22,7 @@ import pathlib
 from collections.abc import Mapping
 from typing import Any
 
-from .validation import NON_NEGATIVE, POSITIVE, check_number, read_toml
+from .validation import NON_NEGATIVE, POSITIVE, check_keys, check_number, read_toml
 
 __all__ = [
     "EXACT",
@@ -249,13 +249,7 @@ def _section(name: str, table: Any) -> Any:
     cls = _SECTIONS[name]
     if not isinstance(table, dict):
         raise ValueError(f"'{name}' must be a table ([{name}]), got {table!r}")
-    keys = [field.name for field in dataclasses.fields(cls)]
-    unknown = sorted(set(table) - set(keys))
-    if unknown:
-        raise ValueError(f"[{name}] unknown key '{unknown[0]}' (known: {', '.join(keys)})")
-    missing = [key for key in keys if key not in table]
-    if missing:
-        raise ValueError(f"[{name}] missing key '{missing[0]}'")
+    check_keys(table, [field.name for field in dataclasses.fields(cls)], context=f"[{name}] ")
     return cls(**table)
 
 

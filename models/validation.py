@@ -8,7 +8,8 @@ import tomllib
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["FINITE", "NON_NEGATIVE", "POSITIVE", "check_fields", "check_number", "read_toml"]
+__all__ = ["FINITE", "NON_NEGATIVE", "POSITIVE", "check_fields", "check_keys", "check_number",
+           "read_toml"]
 
 POSITIVE = "positive"
 NON_NEGATIVE = "non-negative"
@@ -58,3 +59,15 @@ def read_toml(path: pathlib.Path, error: type[ValueError] = ValueError) -> dict[
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as failure:
         raise error(f"{path}: invalid TOML ({failure})") from None
+
+
+def check_keys(values: Iterable[str], keys: Iterable[str], what: str = "key",
+               context: str = "") -> None:
+    """Refuses an unknown key first, then a missing one; the message names it."""
+    given, known = set(values), list(keys)
+    unknown = sorted(given - set(known))
+    if unknown:
+        raise ValueError(f"{context}unknown {what} '{unknown[0]}' (known: {', '.join(known)})")
+    missing = [key for key in known if key not in given]
+    if missing:
+        raise ValueError(f"{context}missing {what} '{missing[0]}'")
