@@ -25,6 +25,7 @@ import numpy as np
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, IndependentAxis
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.twin import GantryTwin, Recording, simulate
+from gantry_twin.twin.supervision import saturated_time
 
 from .fit import Estimate, Fit, least_squares
 from .program import Move, Program
@@ -78,7 +79,7 @@ class Bench:
                              control_rate_hz=self.rate_hz)
         if recording.fault is not None:
             raise RuntimeError(f"identification run faulted: {recording.fault.reason}")
-        if np.any(np.abs(recording.force) >= 0.999 * np.array(self.twin.force_limits)):
+        if saturated_time(recording.force, self.twin.force_limits, 1.0 / self.rate_hz) > 0.0:
             raise SaturationError("a motor saturated during an identification run")
         return recording
 

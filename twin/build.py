@@ -17,6 +17,7 @@ from gantry_twin.models import GANTRY_XML, SCENE_XML, TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
 __all__ = [
+    "ACTUATORS",
     "FLEXURE2_MASS_FRACTION",
     "FLEXURE2_YAW_INERTIA_FRACTION",
     "apply_parameters",
@@ -145,7 +146,8 @@ def _on_moving_base(path: pathlib.Path) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-_ACTUATORS = ("F1", "F2", "Fy")
+ACTUATORS = ("F1", "F2", "Fy")
+"""Motor names, in the order of the force vector (F1, F2, Fy)."""
 
 
 def apply_realism(spec: mujoco.MjSpec, realism: Realism) -> None:
@@ -164,7 +166,7 @@ def apply_realism(spec: mujoco.MjSpec, realism: Realism) -> None:
         base.inertia = [1.0, 1.0, 1.0]  # it only translates
         for key in spec.keys:
             key.qpos = [0.0, *key.qpos]  # base_x is the first joint of the tree
-    for index, name in enumerate(_ACTUATORS):
+    for index, name in enumerate(ACTUATORS):
         actuator = spec.actuator(name)
         if realism.drive is not None:
             actuator.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT

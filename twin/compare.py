@@ -62,7 +62,7 @@ class Comparison:
                             for run in (self.baseline, self.candidate)},
             "reduction": self.reduction,
         }
-        faults = {run.controller.name: run.recording.fault.as_json()
+        faults = {run.controller.name: dataclasses.asdict(run.recording.fault)
                   for run in (self.baseline, self.candidate) if run.recording.fault}
         if faults:
             out["faults"] = faults

@@ -19,12 +19,10 @@ from dm_control.mujoco import wrapper
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
-from .build import build_model
+from .build import ACTUATORS, build_model
 
 __all__ = ["ACTUATORS", "ENCODERS", "GantryTwin", "resolve_seed"]
 
-ACTUATORS = ("F1", "F2", "Fy")
-"""Motor names, in the order of the force vector (F1, F2, Fy)."""
 ENCODERS = ("x1_pos", "x2_pos", "y_pos", "x1_vel", "x2_vel", "y_vel")
 """Encoder sensors, in the order of the measurement vector."""
 

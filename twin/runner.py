@@ -23,10 +23,11 @@ from dm_control.rl.control import PhysicsError
 from gantry_twin.controllers.base import Controller
 from gantry_twin.controllers.setpoint import Reference
 
+from .build import ACTUATORS
 from .injection import Injection
 from .machine import GantryTwin
-from .plant import AxisForces, CommandDelay, Encoders
-from .supervision import Fault, Limits, Supervisor, Trip
+from .plant import JOINTS, AxisForces, CommandDelay, Encoders
+from .supervision import AXES, Fault, Limits, Supervisor, Trip
 
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
@@ -151,7 +152,7 @@ def _warning_fault(twin: GantryTwin, numbers: np.ndarray, k: int, dt: float) -> 
     return Fault(f"MuJoCo warning {names} ({what} {info})", k * dt, "mujoco_warning", axis)
 
 
-_AXIS_OF = {"x1": "X1", "x2": "X2", "y": "Y", "F1": "X1", "F2": "X2", "Fy": "Y"}
+_AXIS_OF = dict(zip(JOINTS + ACTUATORS, AXES * 2, strict=True))
 
 
 def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
@@ -179,19 +180,23 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
             return
         countdown = period
         k = done[0]
-        meas = encoders.tolist() if read is None else read(k, encoders.tolist())
+        if read is None:
+            meas = encoders.tolist()
+            meas_buf[k] = encoders
+        else:
+            meas = read(k, encoders.tolist())
+            meas_buf[k] = meas
         row = rows[k]
         force = update(row, meas)
         if corrupt is not None:
             force = corrupt(k * dt, force)
-        meas_buf[k] = meas
         force_buf[k] = force
         yaw_buf[k] = qpos[yaw_index]
         if base_index is not None:
             base_buf[k] = qpos[base_index]
         done[0] = k + 1
         try:
-            if warnings.any():
+            if any(warnings.tolist()):  # a third of ndarray.any()'s cost per tick
                 raise Trip(_warning_fault(twin, warnings, k, dt))
             if check is not None:
                 check(k, row, meas, force)

@@ -50,7 +50,7 @@ class RunResult:
             "metrics": self.metrics,
         }
         if self.recording.fault is not None:
-            out["fault"] = self.recording.fault.as_json()
+            out["fault"] = dataclasses.asdict(self.recording.fault)
         return out
 
 

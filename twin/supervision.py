@@ -17,7 +17,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
@@ -60,13 +59,6 @@ class Fault:
     axis: str | None = None
     value: float | None = None
     limit: float | None = None
-
-    def as_json(self) -> dict[str, Any]:
-        """The fault's fields; a non-finite value is written as its text (JSON has no NaN)."""
-        out = dataclasses.asdict(self)
-        if out["value"] is not None and not math.isfinite(out["value"]):
-            out["value"] = str(out["value"])
-        return out
 
 
 class Trip(Exception):  # noqa: N818 (a trip is what drives call it, not an error)
@@ -130,10 +122,6 @@ class Supervisor:
         self._peak = [SATURATED * f for f in force_limits]
         self._following_ticks = _ticks(limits.following_time, dt)
         self._saturation_ticks = _ticks(limits.saturation_time, dt)
-        self._over = [0, 0, 0]
-        self._saturated = [0, 0, 0]
-
-    def reset(self) -> None:
         self._over = [0, 0, 0]
         self._saturated = [0, 0, 0]
 
