@@ -25,6 +25,7 @@ from gantry_twin.twin import apply_parameters, build_spec
 
 from .experiments import Bench
 from .program import Move, Program
+from .signals import STANDSTILL_M_S
 
 __all__ = ["FITTED", "SysidResult", "excitation", "paper_values", "sysid_cross_check",
            "sysid_table"]
@@ -148,6 +149,8 @@ def _chunks(model: mujoco.MjModel, recording: Any, rail_spacing: float, chunk: i
         part = slice(first, first + chunk + 1)
         if np.min(np.linalg.norm(sensors[part], axis=0)) < 1e-9:
             continue  # an axis at rest all along carries nothing to fit
+        if _reverses_or_sticks(recording.velocity[part]):
+            continue
         qpos, qvel = _encoder_state(model, recording.position[first],
                                     recording.velocity[first], rail_spacing)
         times = recording.time[part]
@@ -160,6 +163,17 @@ def _chunks(model: mujoco.MjModel, recording: Any, rail_spacing: float, chunk: i
         measured.append(sysid.TimeSeries.from_names(times + model.opt.timestep, sensors[part],
                                                     model))
     return initial, control, measured
+
+
+def _reverses_or_sticks(velocity: np.ndarray) -> bool:
+    """True when an axis that moves in the window also slows below the sliding band.
+
+    mujoco.rollout can only simulate MuJoCo's soft frictionloss, which differs
+    from the twin's exact stick-slip law at reversals and standstill (micrometres
+    per reversal) but not while an axis slides: those windows are fitted only.
+    """
+    moving = np.max(np.abs(velocity), axis=0) > STANDSTILL_M_S
+    return bool(np.any(moving & (np.min(np.abs(velocity), axis=0) < STANDSTILL_M_S)))
 
 
 def _fit(start: dict[str, float], fixed: GantryParameters, recording: Any, bench: Bench,

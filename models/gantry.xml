@@ -30,10 +30,14 @@
     <default class="gantry">
       <!-- Geoms are visual only: masses come from the inertial elements. -->
       <geom type="box" contype="0" conaffinity="0" group="2" density="0"/>
-      <!-- Coulomb friction (frictionloss) made stiff so that the stage does
-           not creep measurably at standstill. -->
+      <!-- frictionloss states c_c for MuJoCo's own (soft) Coulomb friction, used
+           when this file is simulated on its own. The twin takes the values
+           over and replaces that soft law with the paper's exact stick-slip law
+           (twin/friction.py): the stick equalities below hold a stuck joint. -->
       <joint solreffriction="2e-4 1" solimpfriction="0.9999 0.9999 0.001"/>
-      <equality solref="2e-4 1" solimp="0.99999 0.99999 0.001"/>
+      <!-- 0.2 ms is the shortest time constant refsafe allows at a 0.1 ms step;
+           0.9999 is MuJoCo's cap on the impedance (a larger value acts as 0.9999). -->
+      <equality solref="2e-4 1" solimp="0.9999 0.9999 0.001"/>
       <default class="rail_slide">
         <!-- Mechanical end stops just beyond the +-0.2 m stroke. -->
         <joint type="slide" axis="1 0 0" range="-0.225 0.225"/>
@@ -115,6 +119,11 @@
 
   <equality>
     <weld name="loop_closure" class="gantry" body1="crossarm" body2="flexure2"/>
+    <!-- Static friction: inactive until the joint sticks; the twin then sets
+         polycoef[0] to the position where it stopped (twin/friction.py). -->
+    <joint name="stick_x1" class="gantry" joint1="x1" polycoef="0 0 0 0 0" active="false"/>
+    <joint name="stick_x2" class="gantry" joint1="x2" polycoef="0 0 0 0 0" active="false"/>
+    <joint name="stick_y" class="gantry" joint1="y" polycoef="0 0 0 0 0" active="false"/>
   </equality>
 
   <actuator>

@@ -133,6 +133,11 @@ class FrictionVariation:
         if self.amplitude >= 1.0:
             raise ValueError(f"[friction] 'amplitude' must be < 1, got {self.amplitude!r}")
 
+    def factor(self, axis: int, q: float) -> float:
+        """c(q) / c of axis ``axis`` (0, 1, 2: X1, X2, Y) at its joint position ``q`` (m)."""
+        return 1.0 + self.amplitude * math.sin(2.0 * math.pi * q / self.wavelength
+                                               + self.phase[axis])
+
 
 @dataclasses.dataclass(frozen=True)
 class Encoder:

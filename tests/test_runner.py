@@ -90,7 +90,7 @@ def test_rows_are_the_state_at_each_tick() -> None:
         np.testing.assert_array_equal(named.qvel[["x1", "x2", "y"]], recording.velocity[k])
         assert named.qpos["flex1"][0] == recording.yaw[k]
         twin.data.ctrl[:] = recording.force[k]
-        mujoco.mj_step(twin.model, twin.data, nstep=2)
+        twin.step(2)
 
 
 def test_same_inputs_give_bit_identical_recordings() -> None:

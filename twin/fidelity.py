@@ -40,11 +40,6 @@ PAYLOAD_POSITIONS = (-0.2, 0.0, 0.2)
 """Payload positions Y at which the probes run, m: both ends and the centre."""
 
 
-def _disable(model: mujoco.MjModel, *flags: mujoco.mjtDisableBit) -> None:
-    for flag in flags:
-        model.opt.disableflags |= int(flag)
-
-
 def _pid(params: GantryParameters, twin: GantryTwin) -> IndependentAxis:
     """PID loops alone: the force they settle on is what the axis needs."""
     return IndependentAxis(params, 1e-4, twin.force_limits, feedforward=False)
@@ -57,7 +52,7 @@ def measured_mass_matrix(twin: GantryTwin, y: float) -> np.ndarray:
     give the columns G of M⁻¹ B, hence M = B G⁻¹. The twin's model keeps
     friction disabled afterwards.
     """
-    _disable(twin.model, mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS)
+    twin.disable_coulomb()
     columns = []
     for actuator in range(3):
         twin.reset(0.0, 0.0, y)
@@ -89,14 +84,15 @@ def yaw_frequency(twin: GantryTwin, y: float, theta0: float = 1e-4,
     each located by linear interpolation between steps.
     """
     model, data = twin.model, twin.data
-    _disable(model, mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS, mujoco.mjtDisableBit.mjDSBL_DAMPER)
+    twin.disable_coulomb()
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_DAMPER)
     offset = math.sin(theta0) * twin.rail_spacing / 2.0
     twin.reset(offset, -offset, y)
     steps = int(duration / model.opt.timestep)
     yaw_adr = int(model.joint("flex1").qposadr[0])
     theta = np.empty(steps)
     for i in range(steps):
-        mujoco.mj_step(model, data)
+        twin.step()
         theta[i] = data.qpos[yaw_adr]
     t = (np.arange(steps) + 1) * model.opt.timestep
     down = np.flatnonzero((theta[:-1] > 0.0) & (theta[1:] <= 0.0))
@@ -150,7 +146,7 @@ def loop_closure_error(params: GantryParameters, a_max: float = 20.0,
         gap = max(gap, float(np.linalg.norm((named.xpos["flexure2"] - attach)[:2])))
         angle = max(angle, abs(float(named.qpos["flex2"][0] - named.qpos["flex1"][0])))
         data.ctrl[:] = force
-        mujoco.mj_step(model, data)
+        twin.step()
     return gap, angle
 
 

@@ -20,8 +20,9 @@ from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
 from .build import ACTUATORS, build_model
+from .friction import FRICTION_MODES, IdealCoulomb
 
-__all__ = ["ACTUATORS", "ENCODERS", "GantryTwin", "resolve_seed"]
+__all__ = ["ACTUATORS", "ENCODERS", "FRICTION_MODES", "GantryTwin", "resolve_seed"]
 
 ENCODERS = ("x1_pos", "x2_pos", "y_pos", "x1_vel", "x2_vel", "y_vel")
 """Encoder sensors, in the order of the measurement vector."""
@@ -44,11 +45,18 @@ class GantryTwin:
       realism: un-modelled phenomena switched on (none by default).
       seed: seeds the encoder noise of every run on this twin, in order;
         with realism on and no seed, one is drawn and kept in ``seed``.
+      friction: ``ideal``, the paper's Coulomb law with exact stick-slip
+        (:class:`~gantry_twin.twin.friction.IdealCoulomb`), or ``soft``,
+        MuJoCo's frictionloss constraint as the MJCF states it (the twin
+        before ideal friction; kept for comparison).
     """
 
     def __init__(self, params: GantryParameters = TABLE_I,
                  model: mujoco.MjModel | None = None, *, realism: Realism = EXACT,
-                 seed: int | None = None) -> None:
+                 seed: int | None = None, friction: str = "ideal") -> None:
+        if friction not in FRICTION_MODES:
+            raise ValueError(f"friction must be one of {', '.join(FRICTION_MODES)}, "
+                             f"got {friction!r}")
         self.params = params
         self.realism = realism
         self.seed = resolve_seed(realism, seed)
@@ -66,6 +74,32 @@ class GantryTwin:
         """Motor force limits F1, F2, Fy, N."""
         self.encoder_slice = self._sensor_slice(ENCODERS)
         """Slice of sensordata holding the encoders, in ENCODERS order."""
+        self.friction: IdealCoulomb | None = None
+        """The stick-slip law and its step, or None with MuJoCo's soft friction."""
+        if friction == "ideal":
+            variation = realism.friction
+            self.friction = IdealCoulomb(self.model, self.data,
+                                         variation.factor if variation is not None else None)
+
+    @property
+    def friction_mode(self) -> str:
+        """``ideal`` or ``soft`` (see the class)."""
+        return "soft" if self.friction is None else "ideal"
+
+    def disable_coulomb(self) -> None:
+        """Coulomb friction off on X1, X2 and Y from the next reset on (rigid-body probes)."""
+        self.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS)
+        if self.friction is not None:
+            self.friction.set_coulomb([0.0, 0.0, 0.0])
+
+    def step(self, nstep: int = 1) -> None:
+        """Advances ``nstep`` physics steps with the forces in ``data.ctrl``, friction included."""
+        if self.friction is None:
+            mujoco.mj_step(self.model, self.data, nstep=nstep)
+            return
+        step = self.friction.step
+        for _ in range(nstep):
+            step()
 
     @property
     def model(self) -> mujoco.MjModel:
@@ -103,6 +137,8 @@ class GantryTwin:
             qpos["flex1"] = qpos["flex2"] = theta
             # Cross-arm hinged at carriage 1: its far end sits L_b (1 - cos Θ) short.
             qpos["transverse2"] = -self.rail_spacing * (1.0 - math.cos(theta))
+        if self.friction is not None:
+            self.friction.stick_all()  # at rest: every axis held by static friction
 
     def yaw(self) -> float:
         """Cross-arm yaw Θ, rad (the flexure-1 angle)."""

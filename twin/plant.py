@@ -8,7 +8,7 @@ The base mode, the force loop's lag and saturation are MJCF structure
 - :class:`CommandDelay`: the drives apply a command whole control periods late;
 - :class:`AxisForces`: detent force and the position-dependent part of the
   friction, evaluated at every integrator stage (RK4 calls the hook at each),
-  written to ``qfrc_applied`` and ``dof_frictionloss``.
+  written to ``qfrc_applied`` (and, with MuJoCo's soft friction, ``dof_frictionloss``).
 """
 
 from __future__ import annotations
@@ -23,10 +23,10 @@ import numpy as np
 from gantry_twin.models import GantryParameters
 from gantry_twin.models.realism import Cogging, Encoder, FrictionVariation
 
+from .friction import JOINTS, IdealCoulomb
+
 __all__ = ["JOINTS", "AxisForces", "CommandDelay", "Encoders"]
 
-JOINTS = ("x1", "x2", "y")
-"""The three driven joints, in actuator order."""
 _TWO_PI = 2.0 * math.pi
 
 
@@ -67,16 +67,20 @@ class CommandDelay:
 
 
 class AxisForces:
-    """Detent force and friction varying along the stroke on X1, X2 and Y.
+    """Detent force, friction varying along the stroke, and injected forces on X1, X2 and Y.
 
-    The viscous part is exact at each stage (a force in ``qfrc_applied``);
-    the Coulomb part changes ``dof_frictionloss``, which MuJoCo reads when
-    it builds the constraints, one integrator stage (25 us) before the
-    callback: the factor moves by far less than 0.1 % in that time.
+    Evaluated at every integrator stage and written to ``qfrc_applied``. The
+    viscous part of the variation is exact at each stage. The Coulomb part:
+    with ideal friction (``coulomb`` given) the sliding force of
+    :class:`~gantry_twin.twin.friction.IdealCoulomb` at this stage's position;
+    with MuJoCo's soft friction, ``dof_frictionloss`` scaled, which MuJoCo reads
+    when it builds the constraints, one stage (25 us) before the callback: the
+    factor moves by far less than 0.1 % in that time.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: GantryParameters,
-                 cogging: Cogging | None, friction: FrictionVariation | None) -> None:
+                 cogging: Cogging | None, friction: FrictionVariation | None,
+                 coulomb: IdealCoulomb | None = None) -> None:
         self._qpos = [int(model.joint(name).qposadr[0]) for name in JOINTS]
         self._dofs = [int(model.joint(name).dofadr[0]) for name in JOINTS]
         self._data = data
@@ -85,11 +89,14 @@ class AxisForces:
         self._viscous = (params.c_g1, params.c_g2, params.c_y)
         self._cogging = cogging
         self._friction = friction
+        self._ideal = coulomb
         self.external: Callable[[float, int], float] | None = None
         """Extra force on a joint, N, as a function of (time, axis index): fault injection."""
 
     def reset(self) -> None:
-        """Nominal friction back in the model (before a run or after it)."""
+        """Nominal soft friction back in the model (before a run or after it)."""
+        if self._ideal is not None:
+            return  # the ideal law keeps frictionloss at zero
         for i, dof in enumerate(self._dofs):
             self._frictionloss[dof] = self._coulomb[i]
 
@@ -97,7 +104,8 @@ class AxisForces:
         """Writes this stage's forces; called at every control-callback invocation."""
         d = self._data
         qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
-        cogging, friction, external = self._cogging, self._friction, self.external
+        cogging, friction, external, ideal = (self._cogging, self._friction, self.external,
+                                              self._ideal)
         for i in range(3):
             q, dof = qpos[self._qpos[i]], self._dofs[i]
             force = 0.0
@@ -105,10 +113,12 @@ class AxisForces:
                 force = cogging.amplitude[i] * math.sin(_TWO_PI * q / cogging.pitch
                                                         + cogging.phase[i])
             if friction is not None:
-                change = friction.amplitude * math.sin(_TWO_PI * q / friction.wavelength
-                                                       + friction.phase[i])
+                change = friction.factor(i, q) - 1.0
                 force -= self._viscous[i] * change * qvel[dof]
-                self._frictionloss[dof] = self._coulomb[i] * (1.0 + change)
+                if ideal is None:
+                    self._frictionloss[dof] = self._coulomb[i] * (1.0 + change)
+            if ideal is not None:
+                force += ideal.force(i, q)
             if external is not None:
                 force += external(d.time, i)
             applied[dof] = force

@@ -170,11 +170,14 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
     check, delay, stage = loop.check, loop.delay, loop.stage
     period = _CALLS_PER_STEP.get(int(twin.model.opt.integrator), 1) * substeps
     countdown = 1
+    friction = twin.friction
 
     def callback(model: mujoco.MjModel, d: mujoco.MjData) -> None:
         nonlocal countdown
         if stage is not None:
             stage()
+        if friction is not None and friction.replaying:
+            return  # a friction event re-integrates a step: its tick is done
         countdown -= 1
         if countdown:
             return
@@ -230,7 +233,7 @@ def _loop(twin: GantryTwin, controller: Controller, reference: Reference, dt: fl
     external = injection.external() if injection is not None else None
     if realism.cogging is not None or realism.friction is not None or external is not None:
         forces = AxisForces(twin.model, twin.data, twin.params, realism.cogging,
-                            realism.friction)
+                            realism.friction, twin.friction)
         forces.external = external
         loop.stage = forces.apply
     if injection is not None:
@@ -274,12 +277,12 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     controller.reset()
     callback = _make_callback(twin, loop, substeps, dt, buffers, done)
     fault = None
-    model, data = twin.model, twin.data
+    data = twin.data
     with _installed(callback):
         try:
             while done[0] < n:
                 with twin.physics.check_invalid_state():
-                    mujoco.mj_step(model, data, nstep=min(chunk_ticks, n - done[0]) * substeps)
+                    twin.step(min(chunk_ticks, n - done[0]) * substeps)
         except Trip as trip:
             fault = trip.fault
         except PhysicsError as error:
