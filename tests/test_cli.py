@@ -125,6 +125,8 @@ def test_bench_reports_the_ratio(tmp_path: pathlib.Path) -> None:
     assert payload["ratio"] > 1.0 and payload["steps"] > 5000
     assert payload["recording_overhead"] == pytest.approx(
         payload["recording_s"] / payload["headless_run_s"])
+    assert payload["ideal_friction_cost"] == pytest.approx(
+        payload["closed_loop_step_us"] / payload["soft_friction_closed_loop_step_us"])
 
 
 def test_compare_prints_gains_and_writes_the_schema(tmp_path: pathlib.Path,

@@ -1,11 +1,15 @@
 """``gantry-twin bench``: closed-loop cost against bare ``mj_step``, like testspeed.
 
-Both figures are measured in the same process on the same model and number of
-steps; the reported ratio is what the control callback and recording add.
+Every figure is measured in the same process on the same model and number of
+steps: bare stepping of the MJCF as written (MuJoCo's soft frictionloss, no
+callback), the closed loop on the twin (ideal Coulomb friction), and the same
+closed loop on the soft-friction twin the project had before; the ratios say
+what the control callback and recording add, and what exact friction costs.
 """
 
 from __future__ import annotations
 
+import math
 import platform
 import time
 from typing import Any
@@ -22,7 +26,7 @@ __all__ = ["run_bench"]
 
 
 def _bare_step_time(twin: GantryTwin, steps: int) -> float:
-    """Seconds per mj_step, stepping in C with constant forces and no callback."""
+    """Seconds per mj_step, stepping in C with constant forces and no callback (soft twin)."""
     twin.reset(-0.2, -0.2, 0.2)
     # Sliding on all axes, as in a move: the friction rows stay active.
     twin.data.ctrl[:] = (30.0, 30.0, 15.0)
@@ -70,16 +74,22 @@ def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ
     """Best-of-``repeats`` per-step times, bare and closed loop, and their ratio."""
     if repeats < 1:
         raise ValueError(f"--repeats must be >= 1, got {repeats}")
-    twin = GantryTwin()
-    closed, steps = min(_closed_loop_step_time(twin, control_rate_hz, controller)
-                        for _ in range(repeats))
-    bare = min(_bare_step_time(twin, steps) for _ in range(repeats))
+    twin, soft = GantryTwin(), GantryTwin(friction="soft")
+    closed, soft_closed, bare, steps = math.inf, math.inf, math.inf, 0
+    for _ in range(repeats):  # interleaved, so a slow spell of the machine hits all three
+        seconds, steps = _closed_loop_step_time(twin, control_rate_hz, controller)
+        closed = min(closed, seconds)
+        soft_closed = min(soft_closed, _closed_loop_step_time(soft, control_rate_hz,
+                                                              controller)[0])
+        bare = min(bare, _bare_step_time(soft, steps))
     timestep = float(twin.model.opt.timestep)
     return {
         **_recording_overhead(control_rate_hz, controller, repeats),
         "bare_step_us": bare * 1e6,
         "closed_loop_step_us": closed * 1e6,
         "ratio": closed / bare,
+        "soft_friction_closed_loop_step_us": soft_closed * 1e6,
+        "ideal_friction_cost": closed / soft_closed,
         "realtime_factor": timestep / closed,
         "controller": controller,
         "steps": steps,

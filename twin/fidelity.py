@@ -21,17 +21,22 @@ from gantry_twin.models import (
     mass_matrix,
     yaw_natural_frequency,
 )
+from gantry_twin.models.stickslip import LinearGantry, stick_slip_response
 
 from .build import build_spec
 from .machine import GantryTwin
 from .runner import simulate
 
 __all__ = [
+    "CREEP_FRACTIONS",
     "PAYLOAD_POSITIONS",
+    "SINE_TESTS",
+    "creep",
     "fidelity_report",
     "loop_closure_error",
     "measured_mass_matrix",
     "steady_friction_forces",
+    "stick_slip_error",
     "twin_with_y_held",
     "yaw_frequency",
 ]
@@ -43,6 +48,66 @@ PAYLOAD_POSITIONS = (-0.2, 0.0, 0.2)
 def _pid(params: GantryParameters, twin: GantryTwin) -> IndependentAxis:
     """PID loops alone: the force they settle on is what the axis needs."""
     return IndependentAxis(params, 1e-4, twin.force_limits, feedforward=False)
+
+
+SINE_TESTS = {"x1": (1.8, 10.0, 0.8), "x2": (1.8, 10.0, 0.8), "y": (30.0 / 11.6, 2.0, 1.5)}
+"""Per axis: sine force amplitude in units of its c_c, frequency Hz, duration s. Y is the
+audit's test (30 N at 2 Hz on Table I); X1 and X2 run at 10 Hz, clear of the yaw mode."""
+CREEP_FRACTIONS = (0.95, 0.99, 0.999)
+"""Constant forces below breakaway, as fractions of c_c, for :func:`creep`."""
+_AXIS = {"x1": 0, "x2": 1, "y": 2}
+
+
+def _open_loop(params: GantryParameters, forces: np.ndarray, friction: str,
+               warmstart: bool) -> np.ndarray:
+    """Encoder positions X1, X2, Y at each tick of ``forces`` held per physics step, from rest."""
+    twin = GantryTwin(params, friction=friction)
+    if not warmstart:
+        twin.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_WARMSTART)
+    twin.reset(0.0, 0.0, 0.0)
+    # qpos, not sensordata: between steps the sensors still hold the last step's start.
+    joints = [int(twin.model.joint(name).qposadr[0]) for name in _AXIS]
+    qpos = twin.data.qpos
+    out = np.empty((len(forces), 3))
+    for k, force in enumerate(forces):
+        out[k] = qpos[joints]
+        twin.data.ctrl[:] = force
+        twin.step()
+    return out
+
+
+def _axis_force(params: GantryParameters, axis: str, profile: np.ndarray) -> np.ndarray:
+    coulomb = (params.c_c1, params.c_c2, params.c_cy)[_AXIS[axis]]
+    forces = np.zeros((len(profile), 3))
+    forces[:, _AXIS[axis]] = coulomb * profile
+    return forces
+
+
+def stick_slip_error(params: GantryParameters, axis: str, friction: str = "ideal",
+                     warmstart: bool = True, timestep: float = 1e-4) -> float:
+    """Largest |q_twin - q_exact| over X1, X2, Y under a sine force on ``axis``, m.
+
+    The force (:data:`SINE_TESTS`) starts from rest and reverses the axis
+    several times, sticking it near each zero of the force; the other motors
+    are off, so their axes stick or are dragged as Coulomb's law says. The
+    exact solution is :func:`~gantry_twin.models.stickslip.stick_slip_response`.
+    """
+    amplitude, frequency, duration = SINE_TESTS[axis]
+    t = np.arange(round(duration / timestep)) * timestep
+    forces = _axis_force(params, axis, amplitude * np.sin(2.0 * math.pi * frequency * t))
+    exact, _ = stick_slip_response(LinearGantry.from_parameters(params), forces, timestep)
+    return float(np.max(np.abs(_open_loop(params, forces, friction, warmstart) - exact)))
+
+
+def creep(params: GantryParameters, axis: str, fraction: float, friction: str = "ideal",
+          warmstart: bool = True, duration: float = 1.5, timestep: float = 1e-4) -> float:
+    """Largest displacement of X1, X2, Y (m) while ``axis`` is pushed at ``fraction`` of c_c.
+
+    Coulomb's law says nothing moves below breakaway: the exact answer is 0.
+    """
+    profile = np.full(round(duration / timestep), fraction)
+    positions = _open_loop(params, _axis_force(params, axis, profile), friction, warmstart)
+    return float(np.max(np.abs(positions)))
 
 
 def measured_mass_matrix(twin: GantryTwin, y: float) -> np.ndarray:
@@ -157,7 +222,9 @@ def fidelity_report(params: GantryParameters) -> dict[str, Any]:
       ``mass_matrix_max_rel_error`` (largest |ΔM_ij| / sqrt(M_ii M_jj) over
       the three payload positions), ``yaw_frequency`` (per Y: twin and eq. 28,
       rad/s), ``friction`` (per velocity: twin and c_c sign(v) + c_g v, N),
-      ``loop_closure_gap_m`` and ``loop_closure_angle_rad``.
+      ``loop_closure_gap_m`` and ``loop_closure_angle_rad``; per axis
+      ``stick_slip_error`` (:func:`stick_slip_error`) and ``creep`` at 0.99 c_c
+      (:func:`creep`), m, for the ideal friction and MuJoCo's soft frictionloss.
     """
     worst = 0.0
     frequencies = []
@@ -177,5 +244,11 @@ def fidelity_report(params: GantryParameters) -> dict[str, Any]:
             coulomb_viscous_force(params.c_c2, params.c_g2, velocity),
             coulomb_viscous_force(params.c_cy, params.c_y, velocity)]})
     gap, angle = loop_closure_error(params)
+    reversal = [{"axis": axis, **{f"{mode}_m": stick_slip_error(params, axis, mode)
+                                  for mode in ("ideal", "soft")}} for axis in SINE_TESTS]
+    creeping = [{"axis": axis, "fraction": 0.99,
+                 **{f"{mode}_m": creep(params, axis, 0.99, mode) for mode in ("ideal", "soft")}}
+                for axis in SINE_TESTS]
     return {"mass_matrix_max_rel_error": worst, "yaw_frequency": frequencies,
-            "friction": friction, "loop_closure_gap_m": gap, "loop_closure_angle_rad": angle}
+            "friction": friction, "loop_closure_gap_m": gap, "loop_closure_angle_rad": angle,
+            "stick_slip_error": reversal, "creep": creeping}

@@ -107,6 +107,14 @@ def print_fidelity(report: dict[str, Any]) -> None:
         rows.append((f"F1, F2, Fy at {entry['velocity_m_s']:+.1f} m/s", f"{twin} N (law {law})"))
     rows.append(("loop closure gap, 20 m/s^2 move", f"{report['loop_closure_gap_m']:.2e} m"))
     rows.append(("loop closure angle", f"{report['loop_closure_angle_rad']:.2e} rad"))
+    for entry in report["stick_slip_error"]:
+        rows.append((f"{entry['axis']} sine through reversals, max |q - exact|",
+                     f"{entry['ideal_m'] * 1e6:.4f} um (MuJoCo soft frictionloss: "
+                     f"{entry['soft_m'] * 1e6:.2f} um)"))
+    for entry in report["creep"]:
+        rows.append((f"{entry['axis']} creep at {entry['fraction']} c_c in 1.5 s",
+                     f"{entry['ideal_m'] * 1e9:.3f} nm (MuJoCo soft frictionloss: "
+                     f"{entry['soft_m'] * 1e9:.1f} nm)"))
     print_table(rows)
 
 
@@ -117,6 +125,9 @@ def print_bench(result: dict[str, Any]) -> None:
         (f"closed loop ({result['controller']}) + recording",
          f"{result['closed_loop_step_us']:.2f} us/step"),
         ("ratio", f"{result['ratio']:.2f}x"),
+        ("same loop, MuJoCo's soft frictionloss (the previous twin)",
+         f"{result['soft_friction_closed_loop_step_us']:.2f} us/step"),
+        ("ideal friction against soft", f"{result['ideal_friction_cost']:.2f}x (target <= 1.5x)"),
         ("real-time factor", f"{result['realtime_factor']:.1f}x"),
         ("steps per measurement", str(result["steps"])),
         ("headless p2p-sync run", f"{result['headless_run_s'] * 1e3:.1f} ms"),
