@@ -33,13 +33,16 @@ from .cli_support import (
     positive_float,
     realism_options,
     report_faults,
+    series_path,
     supervision_options,
     sysid_rows,
     write_json,
     write_rrd,
+    write_series_files,
 )
 from .runner import DEFAULT_CONTROL_RATE_HZ
 from .scenarios import SCENARIOS, get_scenario
+from .series import SERIES_FORMATS
 
 __all__ = ["main"]
 
@@ -84,6 +87,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
                         for key, value in result.metrics.items()])
     if args.json is not None:
         write_json(args.json, result.as_json())
+    if args.series is not None:
+        write_series_files([(args.series, result)])
     write_rrd(args, [result])
     return report_faults([result])
 
@@ -104,6 +109,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     report.print_comparison(comparison)
     if args.json is not None:
         write_json(args.json, comparison.as_json())
+    if args.series is not None:
+        folder = pathlib.Path(args.series)
+        write_series_files([(folder / f"{run.controller.name}{args.series_format}", run)
+                            for run in (comparison.baseline, comparison.candidate)])
     write_rrd(args, [comparison.baseline, comparison.candidate])
     return report_faults([comparison.baseline, comparison.candidate])
 
@@ -323,12 +332,18 @@ def _parser() -> _Parser:
     run = sub.add_parser("run", help="run a scenario headless and print its metrics")
     _add_run_options(run)
     run.add_argument("--controller", default="independent", choices=sorted(CONTROLLERS))
+    run.add_argument("--series", type=series_path, metavar="OUT.csv|OUT.parquet",
+                     help="write one row per control tick: encoders, forces, yaw, set-points")
     run.set_defaults(func=_cmd_run)
 
     compare = sub.add_parser("compare", help="decoupled against a baseline on one scenario")
     _add_run_options(compare)
     compare.add_argument("--baseline", default="independent",
                          choices=sorted(set(CONTROLLERS) - {"decoupled"}))
+    compare.add_argument("--series", metavar="DIR",
+                         help="write each controller's time series to DIR/CONTROLLER.csv")
+    compare.add_argument("--series-format", choices=SERIES_FORMATS, default=".csv",
+                         help="file type of --series (default .csv)")
     compare.set_defaults(func=_cmd_compare)
 
     add_realism_options(_command(sub, "paper", "the paper's claims measured on the twin",

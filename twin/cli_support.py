@@ -29,11 +29,13 @@ __all__ = [
     "positive_float",
     "realism_options",
     "report_faults",
+    "series_path",
     "supervision_options",
     "sysid_rows",
     "with_progress",
     "write_json",
     "write_rrd",
+    "write_series_files",
 ]
 
 EXIT_BAD_INPUT = 2
@@ -154,6 +156,30 @@ def write_json(path: str, payload: dict[str, Any]) -> None:
         pathlib.Path(path).write_text(text + "\n", encoding="utf-8")
     except OSError as error:
         raise InputError(f"cannot write {path}: {error.strerror}") from None
+
+
+def series_path(text: str) -> str:
+    """argparse type of ``--series``: a .csv or .parquet file name."""
+    from .series import check_series_path
+
+    try:
+        return str(check_series_path(text))
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def write_series_files(targets: Sequence[tuple[str | pathlib.Path, Any]]) -> None:
+    """Writes each (path, run)'s time series, creating folders; one-line errors."""
+    from .series import write_series
+
+    for path, run in targets:
+        path = pathlib.Path(path)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_series(path, run.recording)
+        except OSError as error:
+            raise InputError(f"cannot write {path}: {error.strerror or error}") from None
+        print(f"wrote {path} ({run.recording.ticks} rows)")
 
 
 def deliver_recording(args: argparse.Namespace, write: Any) -> None:
