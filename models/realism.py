@@ -9,6 +9,7 @@ A realism TOML file has one table per phenomenon, every key required::
     [base]            # the rails on a base with its first mode along X
     [cogging]         # PMLSM detent force on X1, X2, Y
     [friction]        # Coulomb and viscous friction varying along the stroke
+    [lugre]           # pre-sliding and Stribeck friction (LuGre) instead of Coulomb's law
     [encoder]         # quantisation and noise of the linear encoders
     [drive]           # force loop: first-order lag and computation delay
     [saturation]      # motor force clamped at the drive's peak force
@@ -33,6 +34,7 @@ __all__ = [
     "Drive",
     "Encoder",
     "FrictionVariation",
+    "LuGre",
     "Realism",
     "RealismFileError",
     "Saturation",
@@ -140,6 +142,37 @@ class FrictionVariation:
 
 
 @dataclasses.dataclass(frozen=True)
+class LuGre:
+    """The LuGre friction model (Canudas de Wit, Olsson, Astrom, Lischinsky, 1995) on X1, X2, Y.
+
+    Replaces the ideal Coulomb law c_c sign(v): a bristle deflection z with
+    dz/dt = v - sigma0 |v| z / g(v), g(v) = c_c (1 + (static_ratio - 1)
+    exp(-(v / stribeck_velocity)^2)), and friction force sigma0 z + sigma1 dz/dt
+    (the viscous c_g v stays in the joints' damping). Below breakaway the
+    contact behaves as a spring of stiffness sigma0 (pre-sliding); the static
+    force is static_ratio c_c; at constant speed the force follows the Stribeck
+    curve g(v) + c_g v.
+
+    Attributes:
+      bristle_stiffness: sigma0, N/m. bristle_damping: sigma1, N s/m.
+      static_ratio: F_s / c_c, 1 (at least 1).
+      stribeck_velocity: v_s, m/s.
+    """
+
+    bristle_stiffness: float = 1e7
+    bristle_damping: float = 3000.0
+    static_ratio: float = 1.3
+    stribeck_velocity: float = 2e-3
+    section = "lugre"
+
+    def __post_init__(self) -> None:
+        _checked(self, {"bristle_stiffness": POSITIVE, "bristle_damping": NON_NEGATIVE,
+                        "static_ratio": POSITIVE, "stribeck_velocity": POSITIVE})
+        if self.static_ratio < 1.0:
+            raise ValueError(f"[lugre] 'static_ratio' must be >= 1, got {self.static_ratio!r}")
+
+
+@dataclasses.dataclass(frozen=True)
 class Encoder:
     """Linear encoders: reading = floor((q + noise) / resolution) resolution.
 
@@ -200,7 +233,8 @@ class Saturation:
 
 
 _SECTIONS: dict[str, type] = {cls.section: cls for cls in  # type: ignore[attr-defined]
-                              (BaseMode, Cogging, FrictionVariation, Encoder, Drive, Saturation)}
+                              (BaseMode, Cogging, FrictionVariation, LuGre, Encoder, Drive,
+                               Saturation)}
 PHENOMENA = tuple(_SECTIONS)
 """Section names, one per phenomenon."""
 
@@ -212,6 +246,7 @@ class Realism:
     base: BaseMode | None = None
     cogging: Cogging | None = None
     friction: FrictionVariation | None = None
+    lugre: LuGre | None = None
     encoder: Encoder | None = None
     drive: Drive | None = None
     saturation: Saturation | None = None

@@ -40,7 +40,8 @@ JOINTS = ("x1", "x2", "y")
 STICK_EQUALITIES = tuple(f"stick_{joint}" for joint in JOINTS)
 """The joint equalities of models/gantry.xml that hold a stuck joint (inactive otherwise)."""
 FRICTION_MODES = ("ideal", "soft")
-"""``ideal``: :class:`IdealCoulomb`; ``soft``: MuJoCo's frictionloss as the MJCF states it."""
+"""``ideal``: :class:`IdealCoulomb`; ``soft``: MuJoCo's frictionloss as the MJCF states it.
+(The realism section ``lugre`` replaces either with ``twin.lugre.LuGreFriction``.)"""
 
 _STATE = int(mujoco.mjtState.mjSTATE_FULLPHYSICS | mujoco.mjtState.mjSTATE_WARMSTART
              | mujoco.mjtState.mjSTATE_EQ_ACTIVE | mujoco.mjtState.mjSTATE_QFRC_APPLIED)
@@ -113,8 +114,8 @@ class IdealCoulomb:
             return c
         return c * self._factor(i, float(self._data.qpos[self._qpos[i]]))
 
-    def force(self, i: int, q: float) -> float:
-        """Sliding friction on axis ``i`` at position ``q`` (0 while stuck), N."""
+    def force(self, i: int, q: float, v: float = 0.0) -> float:
+        """Sliding friction on axis ``i`` at position ``q`` (0 while stuck), N; ``v`` unused."""
         s = self.sign[i]
         if not s:
             return 0.0

@@ -21,6 +21,7 @@ from gantry_twin.models.realism import EXACT, Realism
 
 from .build import ACTUATORS, build_model
 from .friction import FRICTION_MODES, IdealCoulomb
+from .lugre import LuGreFriction
 
 __all__ = ["ACTUATORS", "ENCODERS", "FRICTION_MODES", "GantryTwin", "resolve_seed"]
 
@@ -74,16 +75,19 @@ class GantryTwin:
         """Motor force limits F1, F2, Fy, N."""
         self.encoder_slice = self._sensor_slice(ENCODERS)
         """Slice of sensordata holding the encoders, in ENCODERS order."""
-        self.friction: IdealCoulomb | None = None
-        """The stick-slip law and its step, or None with MuJoCo's soft friction."""
-        if friction == "ideal":
-            variation = realism.friction
-            self.friction = IdealCoulomb(self.model, self.data,
-                                         variation.factor if variation is not None else None)
+        self.friction: IdealCoulomb | LuGreFriction | None = None
+        """The friction law and its step, or None with MuJoCo's soft friction."""
+        factor = realism.friction.factor if realism.friction is not None else None
+        if realism.lugre is not None:  # the machine's friction, whatever ``friction`` says
+            self.friction = LuGreFriction(self.model, self.data, realism.lugre, factor)
+        elif friction == "ideal":
+            self.friction = IdealCoulomb(self.model, self.data, factor)
 
     @property
     def friction_mode(self) -> str:
-        """``ideal`` or ``soft`` (see the class)."""
+        """``ideal``, ``soft`` (see the class) or ``lugre`` (realism)."""
+        if isinstance(self.friction, LuGreFriction):
+            return "lugre"
         return "soft" if self.friction is None else "ideal"
 
     def disable_coulomb(self) -> None:

@@ -24,6 +24,9 @@ from gantry_twin.models import GantryParameters
 from gantry_twin.models.realism import Cogging, Encoder, FrictionVariation
 
 from .friction import JOINTS, IdealCoulomb
+from .lugre import LuGreFriction
+
+FrictionLaw = IdealCoulomb | LuGreFriction
 
 __all__ = ["JOINTS", "AxisForces", "CommandDelay", "Encoders"]
 
@@ -67,20 +70,20 @@ class CommandDelay:
 
 
 class AxisForces:
-    """Detent force, friction varying along the stroke, and injected forces on X1, X2 and Y.
+    """Detent force, friction along the stroke or LuGre's, and injected forces on X1, X2, Y.
 
     Evaluated at every integrator stage and written to ``qfrc_applied``. The
     viscous part of the variation is exact at each stage. The Coulomb part:
-    with ideal friction (``coulomb`` given) the sliding force of
-    :class:`~gantry_twin.twin.friction.IdealCoulomb` at this stage's position;
-    with MuJoCo's soft friction, ``dof_frictionloss`` scaled, which MuJoCo reads
-    when it builds the constraints, one stage (25 us) before the callback: the
-    factor moves by far less than 0.1 % in that time.
+    with a friction law (``law``: ideal Coulomb or LuGre) its force at this
+    stage's position and velocity; with MuJoCo's soft friction,
+    ``dof_frictionloss`` scaled, which MuJoCo reads when it builds the
+    constraints, one stage (25 us) before the callback: the factor moves by far
+    less than 0.1 % in that time.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: GantryParameters,
                  cogging: Cogging | None, friction: FrictionVariation | None,
-                 coulomb: IdealCoulomb | None = None) -> None:
+                 law: FrictionLaw | None = None) -> None:
         self._qpos = [int(model.joint(name).qposadr[0]) for name in JOINTS]
         self._dofs = [int(model.joint(name).dofadr[0]) for name in JOINTS]
         self._data = data
@@ -89,14 +92,14 @@ class AxisForces:
         self._viscous = (params.c_g1, params.c_g2, params.c_y)
         self._cogging = cogging
         self._friction = friction
-        self._ideal = coulomb
+        self._law = law
         self.external: Callable[[float, int], float] | None = None
         """Extra force on a joint, N, as a function of (time, axis index): fault injection."""
 
     def reset(self) -> None:
         """Nominal soft friction back in the model (before a run or after it)."""
-        if self._ideal is not None:
-            return  # the ideal law keeps frictionloss at zero
+        if self._law is not None:
+            return  # the friction laws keep frictionloss at zero
         for i, dof in enumerate(self._dofs):
             self._frictionloss[dof] = self._coulomb[i]
 
@@ -104,8 +107,8 @@ class AxisForces:
         """Writes this stage's forces; called at every control-callback invocation."""
         d = self._data
         qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
-        cogging, friction, external, ideal = (self._cogging, self._friction, self.external,
-                                              self._ideal)
+        cogging, friction, external, law = (self._cogging, self._friction, self.external,
+                                            self._law)
         for i in range(3):
             q, dof = qpos[self._qpos[i]], self._dofs[i]
             force = 0.0
@@ -115,10 +118,10 @@ class AxisForces:
             if friction is not None:
                 change = friction.factor(i, q) - 1.0
                 force -= self._viscous[i] * change * qvel[dof]
-                if ideal is None:
+                if law is None:
                     self._frictionloss[dof] = self._coulomb[i] * (1.0 + change)
-            if ideal is not None:
-                force += ideal.force(i, q)
+            if law is not None:
+                force += law.force(i, q, qvel[dof])
             if external is not None:
                 force += external(d.time, i)
             applied[dof] = force

@@ -231,7 +231,8 @@ def _loop(twin: GantryTwin, controller: Controller, reference: Reference, dt: fl
         loop.check = Supervisor(limits, twin.force_limits, dt).check
     forces = None
     external = injection.external() if injection is not None else None
-    if realism.cogging is not None or realism.friction is not None or external is not None:
+    stage_forces = (realism.cogging, realism.friction, realism.lugre, external)
+    if any(phenomenon is not None for phenomenon in stage_forces):
         forces = AxisForces(twin.model, twin.data, twin.params, realism.cogging,
                             realism.friction, twin.friction)
         forces.external = external
