@@ -4,6 +4,7 @@ import pathlib
 
 from .analytic import (
     actuator_to_generalised,
+    bearing_m23,
     coulomb_viscous_force,
     mass_matrix,
     phi12,
@@ -33,6 +34,7 @@ __all__ = [
     "GantryParameters",
     "ParameterFileError",
     "actuator_to_generalised",
+    "bearing_m23",
     "coulomb_viscous_force",
     "load_parameters",
     "mass_matrix",

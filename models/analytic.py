@@ -15,6 +15,7 @@ from .parameters import GantryParameters
 
 __all__ = [
     "actuator_to_generalised",
+    "bearing_m23",
     "coulomb_viscous_force",
     "mass_matrix",
     "phi12",
@@ -45,10 +46,22 @@ def mass_matrix(p: GantryParameters, y: float) -> np.ndarray:
     )
 
 
-def actuator_to_generalised(p: GantryParameters) -> np.ndarray:
-    """3x3 matrix B with Q = B (F1, F2, F_y): eq. (6) at Θ = 0, friction aside."""
-    half = p.L_b / 2.0
+def actuator_to_generalised(p: GantryParameters, theta: float = 0.0) -> np.ndarray:
+    """3x3 matrix B with Q = B (F1, F2, F_y): eq. (6) at yaw ``theta`` (rad), friction aside."""
+    half = p.L_b / 2.0 * math.cos(theta)
     return np.array([[1.0, 1.0, 0.0], [half, -half, 0.0], [0.0, 0.0, 1.0]])
+
+
+def bearing_m23(p: GantryParameters, theta: float) -> float:
+    """M23 of the twin's arm at yaw ``theta``: -m_h d - m_h (L_b/4) sin 2Θ, kg m.
+
+    The twin's cross-arm pivots on carriage 1 and slides across the rails at
+    carriage 2 (a fixed and a floating bearing), so its centre moves by
+    -(L_b/2)(1 - cos Θ) across the rails as it yaws; eq. (3)'s arm keeps its
+    centre on the axis and has M23 = -m_h d at every Θ. The difference is
+    first order in Θ: 3.6 % of M23 at 10 mrad on Table I.
+    """
+    return -p.m_h * p.d - p.m_h * p.L_b / 4.0 * math.sin(2.0 * theta)
 
 
 def phi12(p: GantryParameters, y: float) -> float:

@@ -8,6 +8,7 @@ Every check runs on the twin built in memory and on the MJCF file that
 
 from __future__ import annotations
 
+import math
 import pathlib
 
 import mujoco
@@ -17,6 +18,7 @@ import pytest
 from gantry_twin.models import (
     TABLE_I,
     GantryParameters,
+    bearing_m23,
     coulomb_viscous_force,
     mass_matrix,
     yaw_natural_frequency,
@@ -127,3 +129,17 @@ def test_probes_see_a_wrong_model() -> None:
     measured = measured_mass_matrix(GantryTwin(flipped), 0.2)
     expected = mass_matrix(TABLE_I, 0.2)
     assert abs(measured[1, 2] - expected[1, 2]) > 100 * 1e-3 * np.sqrt(expected[1, 1] * 10.1)
+
+
+@pytest.mark.parametrize("theta", [-0.01, 0.01, 0.03])
+def test_the_bearing_kinematics_add_a_first_order_m23(params: GantryParameters,
+                                                      theta: float) -> None:
+    """Pivot at carriage 1, floating at carriage 2: M23 = -m_h d - m_h (L_b/4) sin 2Θ.
+
+    Eq. (3)'s symmetric arm has M23 = -m_h d at every yaw; the twin's differs by
+    3.6 % of M23 at 10 mrad on Table I, thirty times the probe's resolution.
+    """
+    measured = measured_mass_matrix(GantryTwin(params), 0.1, theta)[1, 2]
+    difference = params.m_h * params.L_b / 4.0 * math.sin(2.0 * theta)
+    assert measured == pytest.approx(bearing_m23(params, theta), abs=0.05 * abs(difference))
+    assert abs(measured - (-params.m_h * params.d)) > 0.9 * abs(difference)

@@ -110,26 +110,32 @@ def creep(params: GantryParameters, axis: str, fraction: float, friction: str = 
     return float(np.max(np.abs(positions)))
 
 
-def measured_mass_matrix(twin: GantryTwin, y: float) -> np.ndarray:
+def measured_mass_matrix(twin: GantryTwin, y: float, theta: float = 0.0) -> np.ndarray:
     """M in (X, Θ, Y) from accelerations under unit motor forces, at rest, friction off.
 
-    q̈ = M⁻¹ B u with B the map (F1, F2, Fy) -> (F_X, F_Θ, F_Y): unit forces
-    give the columns G of M⁻¹ B, hence M = B G⁻¹. The twin's model keeps
-    friction disabled afterwards.
+    q̈ = M⁻¹ B u + (the flexures' spring) with B the map (F1, F2, Fy) ->
+    (F_X, F_Θ, F_Y): unit forces less the response to no force give the
+    columns G of M⁻¹ B, hence M = B G⁻¹. At yaw ``theta`` (rad) X1 - X2 =
+    L_b sin Θ. The twin's model keeps friction disabled afterwards.
     """
     twin.disable_coulomb()
-    columns = []
-    for actuator in range(3):
-        twin.reset(0.0, 0.0, y)
+    offset = math.sin(theta) * twin.rail_spacing / 2.0
+    responses = []
+    for actuator in (None, 0, 1, 2):
+        twin.reset(offset, -offset, y)
         twin.data.ctrl[:] = 0.0
-        twin.data.ctrl[actuator] = 1.0
+        if actuator is not None:
+            twin.data.ctrl[actuator] = 1.0
         mujoco.mj_forward(twin.model, twin.data)
         qacc = twin.physics.named.data.qacc
         a1, a2, ay = (float(qacc[joint][0]) for joint in ("x1", "x2", "y"))
-        columns.append([(a1 + a2) / 2.0, (a1 - a2) / twin.rail_spacing, ay])
+        # At rest Θ̈ = (Ẍ1 - Ẍ2) / (L_b cos Θ), from X1 - X2 = L_b sin Θ.
+        responses.append([(a1 + a2) / 2.0, (a1 - a2) / (twin.rail_spacing * math.cos(theta)),
+                          ay])
+    columns = np.array(responses[1:]) - np.array(responses[0])
     # The geometry is the model's own: the rail spacing read from the compiled twin.
-    b = actuator_to_generalised(twin.params.replace(L_b=twin.rail_spacing))
-    return b @ np.linalg.inv(np.array(columns).T)
+    b = actuator_to_generalised(twin.params.replace(L_b=twin.rail_spacing), theta)
+    return b @ np.linalg.inv(columns.T)
 
 
 def twin_with_y_held(spec: mujoco.MjSpec, params: GantryParameters, y: float) -> GantryTwin:
