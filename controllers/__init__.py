@@ -10,29 +10,63 @@ from gantry_twin.models import GantryParameters
 from .ballbar import BallbarPath, ballbar
 from .base import Controller
 from .decoupled import Decoupled
-from .independent import DEFAULT_BANDWIDTH, Bandwidth, IndependentAxis, axis_masses, coulomb
+from .independent import FEEDFORWARDS, IndependentAxis
+from .kit import (
+    DEFAULT_BANDWIDTH,
+    AxisFeedforward,
+    Bandwidth,
+    Meas,
+    ModelFeedforward,
+    Ref,
+    axis_masses,
+    clamp,
+    commit_within,
+    common_yaw,
+    coulomb,
+    motor_forces,
+)
 from .pid import PID, PIDGains
 from .profiles import PiecewiseJerk, jerk_limited, s_curve_ramp, sample_move, trapezoid
+from .schemes import COUPLING_RATIO, CrossCoupled, MasterSlave, YawLoop
 from .setpoint import Reference, point_to_point
+from .user import ControllerOutputError, ControllerSpecError, UserController, load_factory
 
 __all__ = [
     "CONTROLLERS",
+    "COUPLING_RATIO",
     "DEFAULT_BANDWIDTH",
+    "FEEDFORWARDS",
     "PID",
+    "AxisFeedforward",
     "BallbarPath",
     "Bandwidth",
     "Controller",
+    "ControllerOutputError",
+    "ControllerSpecError",
+    "CrossCoupled",
     "Decoupled",
     "IndependentAxis",
+    "MasterSlave",
+    "Meas",
+    "ModelFeedforward",
     "PIDGains",
     "PiecewiseJerk",
+    "Ref",
     "Reference",
+    "UserController",
+    "YawLoop",
     "axis_masses",
     "ballbar",
+    "check_controller",
+    "clamp",
+    "commit_within",
+    "common_yaw",
     "coulomb",
     "jerk_limited",
     "make_controller",
+    "motor_forces",
     "point_to_point",
+    "register",
     "s_curve_ramp",
     "sample_move",
     "trapezoid",
@@ -44,22 +78,49 @@ CONTROLLERS: dict[str, tuple[ControllerFactory, str]] = {
     "independent": (IndependentAxis,
                     "industrial master/master: PID per actuator plus per-axis rigid-body "
                     "and friction feedforward"),
-    "independent-pid": (partial(IndependentAxis, feedforward=False),
+    "independent-pid": (partial(IndependentAxis, feedforward="none"),
                         "the same PID loops without feedforward"),
+    "independent-modelff": (partial(IndependentAxis, feedforward="model"),
+                            "the same PID loops with the decoupled controller's model-based "
+                            "feedforward (the ablation)"),
+    "master-slave": (MasterSlave, "X1 follows the set-point, X2 follows X1's encoder"),
+    "cross-coupled": (CrossCoupled,
+                      "independent loops plus a coupling loop on X1 - X2 (Koren)"),
+    "yaw-loop": (YawLoop, "gantry mode: common-mode X loop and yaw loop, per-axis feedforward"),
     "decoupled": (Decoupled,
                   "the paper's model-based decoupling: payload anticipation, modal "
                   "feedforward and modal PID"),
 }
-"""Name -> (factory(params, dt, force_limits, bandwidth), one-line description)."""
+"""Name -> (factory(params, dt, force_limits, bandwidth), one-line description): the one
+list of controllers every command, comparison, figure and recording takes."""
+
+
+def register(name: str, factory: ControllerFactory, description: str) -> None:
+    """Adds a controller to the registry (a name not taken yet)."""
+    if name in CONTROLLERS or ":" in name or not name:
+        raise ValueError(f"controller name {name!r} is taken or not a plain name")
+    CONTROLLERS[name] = (factory, description)
+
+
+def check_controller(name: str) -> str:
+    """``name`` if it is registered or a loadable ``FILE.py:NAME``/``module:NAME``;
+    ``ValueError`` (a :class:`ControllerSpecError` for specs) naming it otherwise."""
+    if name in CONTROLLERS:
+        return name
+    if ":" in name:
+        load_factory(name)
+        return name
+    raise ValueError(f"unknown controller '{name}' (registered: {', '.join(CONTROLLERS)}; "
+                     "or FILE.py:NAME, package.module:NAME)")
 
 
 def make_controller(name: str, params: GantryParameters, dt: float,
                     force_limits: Sequence[float], bandwidth: Bandwidth = DEFAULT_BANDWIDTH
                     ) -> Controller:
-    """Builds the controller ``name`` tuned for ``params`` at control period ``dt`` (s)."""
-    try:
-        factory = CONTROLLERS[name][0]
-    except KeyError:
-        raise ValueError(f"unknown controller '{name}' (available: {', '.join(CONTROLLERS)})"
-                         ) from None
-    return factory(params, dt, force_limits, bandwidth)
+    """Builds a registered controller, or a user's (``FILE.py:NAME``, ``module:NAME``)."""
+    if name in CONTROLLERS:
+        return CONTROLLERS[name][0](params, dt, force_limits, bandwidth)
+    if ":" in name:
+        return UserController(name, params, dt, force_limits, bandwidth)
+    raise ValueError(f"unknown controller '{name}' (registered: {', '.join(CONTROLLERS)}; "
+                     "or FILE.py:NAME, package.module:NAME)")

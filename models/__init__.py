@@ -3,6 +3,7 @@
 import pathlib
 
 from .analytic import (
+    ModalModel,
     actuator_to_generalised,
     bearing_m23,
     coulomb_viscous_force,
@@ -32,6 +33,7 @@ __all__ = [
     "TABLE_I",
     "TABLE_I_TOML",
     "GantryParameters",
+    "ModalModel",
     "ParameterFileError",
     "actuator_to_generalised",
     "bearing_m23",

@@ -7,6 +7,7 @@ Pure numpy: nothing here imports MuJoCo.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -14,6 +15,7 @@ import numpy as np
 from .parameters import GantryParameters
 
 __all__ = [
+    "ModalModel",
     "actuator_to_generalised",
     "bearing_m23",
     "coulomb_viscous_force",
@@ -64,15 +66,50 @@ def bearing_m23(p: GantryParameters, theta: float) -> float:
     return -p.m_h * p.d - p.m_h * p.L_b / 4.0 * math.sin(2.0 * theta)
 
 
+@dataclasses.dataclass(frozen=True)
+class ModalModel:
+    """The payload-dependent modal quantities of eqs. (28)-(29) and (33), as plain floats.
+
+    Controllers evaluate these every tick, so the constants are computed once.
+
+    Attributes:
+      total_mass: M = m_1 + m_2 + m_b + m_h, kg.
+      unbalance: (m_1 - m_2) L_b / 2, kg m.
+      payload_mass: m_h, kg.
+      inertia_fixed: J_b + J_h + (m_1 + m_2) L_b²/4 + m_h d², kg m² (M22 less m_h Y²).
+    """
+
+    total_mass: float
+    unbalance: float
+    payload_mass: float
+    inertia_fixed: float
+
+    @classmethod
+    def of(cls, p: GantryParameters) -> ModalModel:
+        """The modal model of the parameter set ``p``."""
+        return cls(total_mass=p.total_mass, unbalance=(p.m_1 - p.m_2) * p.L_b / 2.0,
+                   payload_mass=p.m_h,
+                   inertia_fixed=p.J_b + p.J_h + (p.m_1 + p.m_2) * p.L_b**2 / 4.0
+                   + p.m_h * p.d**2)
+
+    def phi12(self, y: float) -> float:
+        """φ12 = -M12/M11 = [m_h Y - (m_1 - m_2) L_b/2] / M (eq. 29 corrected), m."""
+        return (self.payload_mass * y - self.unbalance) / self.total_mass
+
+    def inertia(self, y: float) -> float:
+        """Rotary inertia about the centre of mass, M22 - M12²/M11 (eq. 33), kg m²."""
+        phi = self.phi12(y)
+        return self.inertia_fixed + self.payload_mass * y * y - self.total_mass * phi * phi
+
+
 def phi12(p: GantryParameters, y: float) -> float:
     """Modal coupling φ12 = -M12/M11 of eq. (29), corrected (m_b + m_h, L_b), m."""
-    return (p.m_h * y - (p.m_1 - p.m_2) * p.L_b / 2.0) / p.total_mass
+    return ModalModel.of(p).phi12(y)
 
 
 def yaw_modal_inertia(p: GantryParameters, y: float) -> float:
     """Rotary inertia about the centre of mass, M22 - M12²/M11 (eq. 33), kg m^2."""
-    m = mass_matrix(p, y)
-    return float(m[1, 1] - m[0, 1] ** 2 / m[0, 0])
+    return ModalModel.of(p).inertia(y)
 
 
 def yaw_natural_frequency(p: GantryParameters, y: float) -> float:

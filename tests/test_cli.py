@@ -134,10 +134,12 @@ def test_compare_prints_gains_and_writes_the_schema(tmp_path: pathlib.Path,
     out = tmp_path / "cmp.json"
     assert main(["compare", "p2p-sync", "--json", str(out)]) == 0
     payload = json.loads(out.read_text())
-    assert set(payload) == {"scenario", "realism", "seed", "controllers", "reduction"}
-    assert set(payload["controllers"]) == {"independent", "decoupled"}
+    assert set(payload) == {"scenario", "realism", "seed", "baseline", "controllers",
+                            "reduction"}
+    assert list(payload["controllers"]) == ["independent", "decoupled"]
+    assert payload["baseline"] == "independent" and list(payload["reduction"]) == ["decoupled"]
     ind, dec = payload["controllers"]["independent"], payload["controllers"]["decoupled"]
-    assert payload["reduction"]["peak_force_N"] == pytest.approx(
+    assert payload["reduction"]["decoupled"]["peak_force_N"] == pytest.approx(
         1.0 - dec["peak_force_N"] / ind["peak_force_N"])
     text = capsys.readouterr().out
     assert "decoupled eta2 loop: kp" in text and "rule: crossover 40 Hz" in text

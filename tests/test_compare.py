@@ -7,6 +7,7 @@ import pathlib
 
 import pytest
 
+from gantry_twin.controllers import CONTROLLERS
 from gantry_twin.models import TABLE_I
 from gantry_twin.twin.cli import main
 from gantry_twin.twin.compare import compare, reduction
@@ -56,7 +57,8 @@ def test_peak_force_is_set_by_the_moving_mass(claims: list[dict]) -> None:
 def test_every_claim_is_reported(claims: list[dict]) -> None:
     assert [row["claim"] for row in claims] == [claim.label for claim in CLAIMS]
     for row in claims:
-        assert set(row["values"]) == {"independent", "independent-pid", "decoupled"}
+        assert set(row["values"]) == set(CONTROLLERS)  # every registered built-in
+        assert set(row["reductions"]) == set(CONTROLLERS) - {"independent"}
 
 
 def test_paper_command_writes_the_table(tmp_path: pathlib.Path,

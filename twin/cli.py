@@ -12,6 +12,7 @@ import logging
 import math
 import os
 import pathlib
+import re
 import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
@@ -26,6 +27,8 @@ from .cli_support import (
     add_realism_options,
     add_supervision_options,
     believed_params,
+    controller_list,
+    controller_name,
     deliver_recording,
     experiments_with_progress,
     identify_with_progress,
@@ -47,6 +50,8 @@ from .series import SERIES_FORMATS
 __all__ = ["main"]
 
 
+_CONTROLLER_HELP = ("a registered controller (" + ", ".join(CONTROLLERS) + ") or your own, "
+                    "FILE.py:NAME or package.module:NAME")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -54,18 +59,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         raise InputError(f"{message} (see '{self.prog} --help')")
-
-
-
-
-
-
-
-
-
-
-
-
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
@@ -93,28 +86,32 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return report_faults([result])
 
 
-
-
 def _cmd_compare(args: argparse.Namespace) -> int:
     from .compare import compare
 
     scenario = get_scenario(args.scenario)
-    comparison = compare(scenario, params=machine_params(args.params),
+    comparison = compare(scenario, args.controllers, params=machine_params(args.params),
                          model_params=believed_params(args), baseline=args.baseline,
                          control_rate_hz=args.control_rate, **realism_options(args),
                          **supervision_options(args))
     print(f"scenario {comparison.scenario.name}: {comparison.scenario.description}")
-    for run in (comparison.baseline, comparison.candidate):
+    runs = list(comparison.runs.values())
+    for run in runs:
         report.print_gains(run.controller)
     report.print_comparison(comparison)
     if args.json is not None:
         write_json(args.json, comparison.as_json())
     if args.series is not None:
         folder = pathlib.Path(args.series)
-        write_series_files([(folder / f"{run.controller.name}{args.series_format}", run)
-                            for run in (comparison.baseline, comparison.candidate)])
-    write_rrd(args, [comparison.baseline, comparison.candidate])
-    return report_faults([comparison.baseline, comparison.candidate])
+        write_series_files([(folder / f"{_file_name(name)}{args.series_format}", run)
+                            for name, run in comparison.runs.items()])
+    write_rrd(args, runs)
+    return report_faults(runs)
+
+
+def _file_name(controller: str) -> str:
+    """A controller's name as a file name (a user's FILE.py:NAME has path characters)."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", controller).strip("._") or "controller"
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
@@ -126,6 +123,8 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     rows = claims_table(runs)
     report.print_claims(rows)
     payload: dict[str, Any] = {"claims": rows}
+    print("\nevery registered controller against independent (reduction):")
+    report.print_claim_reductions(rows)
     faulted = [run for by_controller in runs.values() for run in by_controller.values()]
     if machine["realism"].active:
         real = experiments_with_progress(params, model, **machine)
@@ -148,6 +147,7 @@ def _cmd_gains(args: argparse.Namespace) -> int:
     params = machine_params(args.params)
     dt = 1.0 / args.control_rate
     for name in CONTROLLERS:
+        print(f"{name}: {CONTROLLERS[name][1]}")
         controller = make_controller(name, params, dt, (math.inf,) * 3)
         print(f"{name}:")
         report.print_gains(controller)
@@ -167,16 +167,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     campaign = identify_with_progress(TABLE_I)
     identified = comparison(campaign, TABLE_I)
     report.print_identification(identified)
-    write_rrd(args, [by_controller[name] for by_controller in runs.values()
-                            for name in ("independent", "decoupled")], by_scenario=True,
-               campaign=campaign, identified=identified)
+    write_rrd(args, [run for by_controller in runs.values() for run in by_controller.values()],
+              by_scenario=True, campaign=campaign, identified=identified)
     return report_faults([run for by_controller in runs.values() for run in by_controller.values()])
-
-
-
-
-
-
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
@@ -200,8 +193,6 @@ def _cmd_identify(args: argparse.Namespace) -> int:
             raise InputError(f"cannot write {args.save_params}: {error.strerror}") from None
         print(f"wrote {args.save_params}")
     return 0
-
-
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -331,17 +322,22 @@ def _parser() -> _Parser:
 
     run = sub.add_parser("run", help="run a scenario headless and print its metrics")
     _add_run_options(run)
-    run.add_argument("--controller", default="independent", choices=sorted(CONTROLLERS))
+    run.add_argument("--controller", default="independent", type=controller_name,
+                     metavar="NAME", help=_CONTROLLER_HELP + " (default independent)")
     run.add_argument("--series", type=series_path, metavar="OUT.csv|OUT.parquet",
                      help="write one row per control tick: encoders, forces, yaw, set-points")
     run.set_defaults(func=_cmd_run)
 
     compare = sub.add_parser("compare", help="decoupled against a baseline on one scenario")
     _add_run_options(compare)
-    compare.add_argument("--baseline", default="independent",
-                         choices=sorted(set(CONTROLLERS) - {"decoupled"}))
+    compare.add_argument("--controllers", type=controller_list, metavar="A,B,...",
+                         help="the controllers to compare, each as --controller takes "
+                              "(default: the baseline and decoupled)")
+    compare.add_argument("--baseline", type=controller_name, metavar="NAME", default=None,
+                         help="the controller the others are measured against (default: "
+                              "the first of --controllers, or independent)")
     compare.add_argument("--series", metavar="DIR",
-                         help="write each controller's time series to DIR/CONTROLLER.csv")
+                         help="write each controller's time series to DIR/NAME.csv")
     compare.add_argument("--series-format", choices=SERIES_FORMATS, default=".csv",
                          help="file type of --series (default .csv)")
     compare.set_defaults(func=_cmd_compare)
@@ -376,7 +372,8 @@ def _parser() -> _Parser:
     bench = _command(sub, "bench", "closed-loop cost against bare mj_step", _cmd_bench,
                      machine=False, json_help="write the figures as JSON")
     bench.add_argument("--repeats", type=int, default=5, help="best of N (default 5)")
-    bench.add_argument("--controller", default="independent", choices=sorted(CONTROLLERS))
+    bench.add_argument("--controller", default="independent", type=controller_name,
+                       metavar="NAME", help=_CONTROLLER_HELP + " (default independent)")
     _add_rate(bench)
     _add_viewer(_command(sub, "demo", "the main job on the built-in twin", _cmd_demo,
                          machine=False), default="demo.rrd")

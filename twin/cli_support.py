@@ -22,6 +22,8 @@ __all__ = [
     "add_realism_options",
     "add_supervision_options",
     "believed_params",
+    "controller_list",
+    "controller_name",
     "deliver_recording",
     "experiments_with_progress",
     "identify_with_progress",
@@ -158,6 +160,27 @@ def write_json(path: str, payload: dict[str, Any]) -> None:
         raise InputError(f"cannot write {path}: {error.strerror}") from None
 
 
+def controller_name(text: str) -> str:
+    """argparse type of ``--controller``: registered, or a loadable user controller."""
+    from gantry_twin.controllers import check_controller
+
+    try:
+        return check_controller(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def controller_list(text: str) -> list[str]:
+    """argparse type of ``--controllers A,B,C``."""
+    names = [part.strip() for part in text.split(",")]
+    if len(names) < 2 or not all(names):
+        raise argparse.ArgumentTypeError(f"--controllers {text!r}: give two or more names, "
+                                         "separated by commas")
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"--controllers {text!r}: a name is listed twice")
+    return [controller_name(name) for name in names]
+
+
 def series_path(text: str) -> str:
     """argparse type of ``--series``: a .csv or .parquet file name."""
     from .series import check_series_path
@@ -261,9 +284,9 @@ def identify_with_progress(params: GantryParameters, realism: Realism = EXACT,
 def experiments_with_progress(params: GantryParameters,
                               model: GantryParameters | None = None, **machine: Any) -> Any:
     """The paper's three experiments with every controller, under a progress bar."""
-    from .paper import CLAIMS, CONTROLLERS, run_experiments
+    from .paper import CLAIMS, built_ins, run_experiments
 
-    total = len({claim.scenario for claim in CLAIMS}) * len(CONTROLLERS)
+    total = len({claim.scenario for claim in CLAIMS}) * len(built_ins())
     return with_progress(total, "experiments", "run",
                           lambda done: run_experiments(params, model, progress=done, **machine))
 

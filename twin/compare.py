@@ -1,11 +1,12 @@
-"""Two controllers on the same twin and scenario, and what one gains over the other."""
+"""Controllers on the same twin, scenario and set-points, and what each gains over a baseline."""
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from typing import Any
 
-from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth
+from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
@@ -37,59 +38,98 @@ def reduction(baseline: dict[str, Any], other: dict[str, Any]) -> dict[str, floa
 
 @dataclasses.dataclass(frozen=True)
 class Comparison:
-    """Both runs and the relative reduction of each metric.
+    """Every controller's run on one scenario and twin, and its gain over the baseline.
 
     Attributes:
-      scenario: what ran. baseline, candidate: the two runs.
-      reduction: ``1 - candidate / baseline`` per metric (positive: candidate better).
+      scenario: what ran.
+      runs: the runs keyed by the controller names as given, baseline first.
+      baseline_name: the key of the baseline's run.
+      reductions: per non-baseline controller, ``1 - its metric / baseline's``
+        (positive: better than the baseline).
     """
 
     scenario: Scenario
-    baseline: RunResult
-    candidate: RunResult
-    reduction: dict[str, float | None]
+    runs: dict[str, RunResult]
+    baseline_name: str
+    reductions: dict[str, dict[str, float | None]]
+
+    @property
+    def baseline(self) -> RunResult:
+        """The baseline's run."""
+        return self.runs[self.baseline_name]
+
+    @property
+    def candidate(self) -> RunResult:
+        """The last controller's run (the candidate of a two-way comparison)."""
+        return list(self.runs.values())[-1]
+
+    @property
+    def reduction(self) -> dict[str, float | None]:
+        """The candidate's reductions against the baseline."""
+        return self.reductions[list(self.runs)[-1]]
 
     def as_json(self) -> dict[str, Any]:
-        """``{"scenario", "realism", "seed", "controllers": {name: metrics}, "reduction"}``.
-
-        With a fault, also ``"faults": {controller: fault}``.
-        """
+        """``{"scenario", "realism", "seed", "baseline", "controllers": {name: metrics},
+        "reduction": {name: {metric: 1 - name/baseline}}}``; with faults, ``"faults"``."""
         out: dict[str, Any] = {
             "scenario": self.scenario.name,
             "realism": self.baseline.realism.as_dict(),
             "seed": self.baseline.recording.seed,
-            "controllers": {run.controller.name: run.metrics
-                            for run in (self.baseline, self.candidate)},
-            "reduction": self.reduction,
+            "baseline": self.baseline_name,
+            "controllers": {name: run.metrics for name, run in self.runs.items()},
+            "reduction": self.reductions,
         }
-        faults = {run.controller.name: dataclasses.asdict(run.recording.fault)
-                  for run in (self.baseline, self.candidate) if run.recording.fault}
+        faults = {name: dataclasses.asdict(run.recording.fault)
+                  for name, run in self.runs.items() if run.recording.fault}
         if faults:
             out["faults"] = faults
         return out
 
 
-def compare(scenario: Scenario, *, params: GantryParameters = TABLE_I,
-            model_params: GantryParameters | None = None, baseline: str = "independent",
-            candidate: str = "decoupled", control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
+ControllerChoice = str | Controller
+
+
+def compare(scenario: Scenario, controllers: Sequence[ControllerChoice] | None = None, *,
+            baseline: ControllerChoice | None = None, params: GantryParameters = TABLE_I,
+            model_params: GantryParameters | None = None,
+            control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
             bandwidth: Bandwidth = DEFAULT_BANDWIDTH, realism: Realism = EXACT,
             seed: int | None = None, **supervision: Any) -> Comparison:
-    """Runs ``baseline`` and ``candidate`` on the twin of ``params``.
+    """Runs every controller on the twin of ``params`` along the same set-points.
 
     Args:
       scenario: what to run.
+      controllers: names (registered, ``FILE.py:NAME``, ``module:NAME``) or
+        controller instances; default (baseline or ``independent``, ``decoupled``).
+      baseline: the one the others are measured against; the first by default.
+        Put first when it is not among ``controllers``.
       params: the machine. model_params: what the controllers believe
         (default: the machine's own parameters).
-      baseline, candidate: controller names.
       control_rate_hz: control rate, Hz.
-      bandwidth: the feedback specification both controllers share.
-      realism, seed: the machine's un-modelled phenomena and noise seed; both
-        runs see the same noise (one seed, drawn when None).
+      bandwidth: the feedback specification every built-in shares.
+      realism, seed: the machine's un-modelled phenomena and noise seed; every
+        run sees the same noise (one seed, drawn when None).
       supervision: ``limits`` and ``injection`` for :func:`run_scenario`.
     """
+    if controllers is None:
+        controllers = (baseline or "independent", "decoupled")
+    chosen = list(controllers)
+    if baseline is not None and baseline not in chosen:
+        chosen.insert(0, baseline)
+    base = chosen[0] if baseline is None else baseline
+    chosen.remove(base)
+    chosen.insert(0, base)
     seed = resolve_seed(realism, seed)
-    runs = [run_scenario(scenario, name, params=params, model_params=model_params,
-                         control_rate_hz=control_rate_hz, bandwidth=bandwidth,
-                         realism=realism, seed=seed, **supervision)
-            for name in (baseline, candidate)]
-    return Comparison(scenario, runs[0], runs[1], reduction(runs[0].metrics, runs[1].metrics))
+    runs: dict[str, RunResult] = {}
+    for choice in chosen:
+        run = run_scenario(scenario, choice, params=params, model_params=model_params,
+                           control_rate_hz=control_rate_hz, bandwidth=bandwidth,
+                           realism=realism, seed=seed, **supervision)
+        label = choice if isinstance(choice, str) else run.controller.name
+        if label in runs:
+            raise ValueError(f"controller '{label}' is listed twice")
+        runs[label] = run
+    first = next(iter(runs))
+    reductions = {name: reduction(runs[first].metrics, run.metrics)
+                  for name, run in runs.items() if name != first}
+    return Comparison(scenario, runs, first, reductions)

@@ -6,16 +6,19 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth
+from gantry_twin.controllers import CONTROLLERS, DEFAULT_BANDWIDTH, Bandwidth
 from gantry_twin.models import TABLE_I, GantryParameters
 
 from .compare import reduction
 from .scenarios import SCENARIOS
 from .session import RunResult, run_scenario
 
-__all__ = ["CLAIMS", "CONTROLLERS", "Claim", "claims_table", "run_experiments"]
+__all__ = ["CLAIMS", "Claim", "built_ins", "claims_table", "run_experiments"]
 
-CONTROLLERS = ("independent", "independent-pid", "decoupled")
+
+def built_ins() -> tuple[str, ...]:
+    """Every registered controller (the registry is read at call time)."""
+    return tuple(CONTROLLERS)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,7 +70,7 @@ def run_experiments(params: GantryParameters = TABLE_I,
     runs: dict[str, dict[str, RunResult]] = {}
     for name in dict.fromkeys(claim.scenario for claim in CLAIMS):
         runs[name] = {}
-        for controller in CONTROLLERS:
+        for controller in built_ins():
             runs[name][controller] = run_scenario(SCENARIOS[name], controller, params=params,
                                                   model_params=model_params,
                                                   bandwidth=bandwidth, **machine)
@@ -80,7 +83,8 @@ def claims_table(runs: dict[str, dict[str, RunResult]]) -> list[dict[str, Any]]:
     """Per claim: the metric for each controller and the reductions against both baselines.
 
     ``holds`` is True when the reduction against ``independent`` (the
-    industrial baseline with feedforward) reaches the claim's target.
+    industrial baseline with feedforward) reaches the claim's target;
+    ``reductions`` has every controller's reduction against ``independent``.
     """
     rows = []
     for claim in CLAIMS:
@@ -97,5 +101,7 @@ def claims_table(runs: dict[str, dict[str, RunResult]]) -> list[dict[str, Any]]:
             "reduction_vs_independent": value,
             "reduction_vs_independent_pid": against["independent-pid"],
             "target": claim.target, "holds": holds,
+            "reductions": {name: reduction(metrics["independent"], m).get(claim.metric)
+                           for name, m in metrics.items() if name != "independent"},
         })
     return rows

@@ -11,6 +11,7 @@ __all__ = [
     "format_value",
     "identification_markdown",
     "print_bench",
+    "print_claim_reductions",
     "print_claims",
     "print_comparison",
     "print_fidelity",
@@ -59,15 +60,20 @@ def print_gains(controller: Controller) -> None:
 
 
 def print_comparison(comparison: Any) -> None:
-    """Each metric for both controllers and the reduction 1 - candidate/baseline."""
-    base, cand = comparison.baseline, comparison.candidate
+    """Each metric for every controller, and each one's reduction 1 - it/baseline."""
+    names = list(comparison.runs)
+    base = comparison.baseline_name
     rows = []
-    for key, value in base.metrics.items():
-        if key in comparison.reduction:
-            rows.append((key, format_value(value), format_value(cand.metrics[key]),
-                         _percent(comparison.reduction[key])))
-    print_table(rows, header=("metric", base.controller.name, cand.controller.name,
-                              "reduction"))
+    for key, value in comparison.baseline.metrics.items():
+        if key not in comparison.reductions[names[-1]]:
+            continue
+        cells = [format_value(value)]
+        for name in names[1:]:
+            cells.append(f"{format_value(comparison.runs[name].metrics.get(key))} "
+                         f"({_percent(comparison.reductions[name][key])})")
+        rows.append((key, *cells))
+    print_table(rows, header=("metric", f"{base} (baseline)",
+                              *(f"{name} (reduction)" for name in names[1:])))
 
 
 def print_claims(rows: Sequence[dict[str, Any]]) -> None:
@@ -82,6 +88,14 @@ def print_claims(rows: Sequence[dict[str, Any]]) -> None:
                       _percent(row["reduction_vs_independent_pid"]), holds))
     print_table(table, header=("claim (metric in SI units)", "paper", "independent",
                                "decoupled", "vs independent", "vs independent-pid", "holds"))
+
+
+def print_claim_reductions(rows: Sequence[dict[str, Any]]) -> None:
+    """Every built-in's reduction against ``independent`` on each claim's metric."""
+    names = [name for name in rows[0]["reductions"]]
+    table = [(row["claim"], *(_percent(row["reductions"][name]) for name in names))
+             for row in rows]
+    print_table(table, header=("claim (reduction against independent)", *names))
 
 
 def print_claim_columns(exact: Sequence[dict[str, Any]], real: Sequence[dict[str, Any]]) -> None:

@@ -21,7 +21,9 @@ import numpy as np
 from dm_control.rl.control import PhysicsError
 
 from gantry_twin.controllers.base import Controller
+from gantry_twin.controllers.kit import Meas, Ref
 from gantry_twin.controllers.setpoint import Reference
+from gantry_twin.controllers.user import ControllerOutputError
 
 from .build import ACTUATORS
 from .injection import Injection
@@ -124,7 +126,7 @@ def _substeps(model: mujoco.MjModel, rate_hz: float) -> int:
 class _Loop:
     """Everything the control callback calls, built once per run."""
 
-    rows: list[list[float]]
+    rows: list[Any]
     update: Callable[[list[float], list[float]], Any]
     read: Callable[[int, list[float]], list[float]] | None = None
     corrupt: Callable[[float, list[float]], list[float]] | None = None
@@ -171,6 +173,7 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
     period = _CALLS_PER_STEP.get(int(twin.model.opt.integrator), 1) * substeps
     countdown = 1
     friction = twin.friction
+    make_meas = Meas._make
 
     def callback(model: mujoco.MjModel, d: mujoco.MjData) -> None:
         nonlocal countdown
@@ -184,10 +187,10 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
         countdown = period
         k = done[0]
         if read is None:
-            meas = encoders.tolist()
+            meas = make_meas(encoders.tolist())
             meas_buf[k] = encoders
         else:
-            meas = read(k, encoders.tolist())
+            meas = make_meas(read(k, encoders.tolist()))
             meas_buf[k] = meas
         row = rows[k]
         force = update(row, meas)
@@ -240,6 +243,7 @@ def _loop(twin: GantryTwin, controller: Controller, reference: Reference, dt: fl
     if injection is not None:
         injection.corrupt_setpoints(loop.rows, dt)
         loop.corrupt = injection.force()
+    loop.rows = [Ref._make(row) for row in loop.rows]  # named, once the rows are final
     return loop, forces
 
 
@@ -286,6 +290,8 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
                     twin.step(min(chunk_ticks, n - done[0]) * substeps)
         except Trip as trip:
             fault = trip.fault
+        except ControllerOutputError as error:
+            fault = Fault(str(error), _last_tick(done, dt), "bad_controller_output")
         except PhysicsError as error:
             fault = Fault(f"MuJoCo: {error}".splitlines()[0], _last_tick(done, dt),
                           "mujoco_error")

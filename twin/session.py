@@ -54,7 +54,7 @@ class RunResult:
         return out
 
 
-def run_scenario(scenario: Scenario, controller_name: str = "independent", *,
+def run_scenario(scenario: Scenario, controller: str | Controller = "independent", *,
                  params: GantryParameters = TABLE_I,
                  model_params: GantryParameters | None = None,
                  control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
@@ -65,7 +65,9 @@ def run_scenario(scenario: Scenario, controller_name: str = "independent", *,
 
     Args:
       scenario: what to run.
-      controller_name: a key of ``controllers.CONTROLLERS``.
+      controller: a registered name (``controllers.CONTROLLERS``), ``FILE.py:NAME``
+        or ``package.module:NAME`` (built for ``model_params``), or a controller
+        instance (used as it is: ``update(ref, meas)`` and ``reset()``).
       params: the machine (the twin's ground truth).
       model_params: what the controller believes; ``params`` by default.
       control_rate_hz: control rate, Hz.
@@ -75,8 +77,9 @@ def run_scenario(scenario: Scenario, controller_name: str = "independent", *,
       limits: supervision limits (None: unsupervised). injection: a fault to inject.
     """
     twin = GantryTwin(params, realism=realism, seed=seed)
-    controller = make_controller(controller_name, model_params or params,
-                                 1.0 / control_rate_hz, twin.force_limits, bandwidth)
+    if isinstance(controller, str):
+        controller = make_controller(controller, model_params or params,
+                                     1.0 / control_rate_hz, twin.force_limits, bandwidth)
     reference = scenario.reference(control_rate_hz)
     recording = simulate(twin, controller, reference, control_rate_hz=control_rate_hz,
                          limits=limits, injection=injection)

@@ -48,7 +48,8 @@ class Fault:
       time: simulation time of the tick that tripped (or the last complete one), s.
       name: the fault: desync_limit, following_error, force_saturation,
         nonfinite_setpoint, nonfinite_measurement, nonfinite_force,
-        mujoco_warning, mujoco_error or controller_error.
+        mujoco_warning, mujoco_error, controller_error (the controller raised) or
+        bad_controller_output (it returned something other than three finite floats).
       axis: X1, X2, Y, X1-X2, or None when no axis is to blame.
       value, limit: the supervised quantity and its limit (SI units), when there is one.
     """

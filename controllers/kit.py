@@ -1,0 +1,247 @@
+"""The pieces a gantry control law is made of, each written once.
+
+- :class:`Ref`, :class:`Meas`: what the runner hands a controller each tick
+  (named, and still indexable like the plain sequences of earlier versions).
+- Coordinate maps (X1, X2) <-> (X, Θ) <-> modal (η1, η2), eqs. (39) and (43),
+  small-angle as the paper writes them; φ12(Y) and J(Y) come from
+  :class:`gantry_twin.models.ModalModel`.
+- :class:`AxisFeedforward`: per-axis rigid-body and friction feedforward, what a
+  per-axis drive can know (the payload counted at the centre of the cross-arm).
+- :class:`ModelFeedforward`: the paper's model inversion (eqs. 40-43 with the
+  payload anticipation of eq. 24), payload-scheduled.
+- :func:`clamp` and :func:`commit_within`: saturation at the drive ratings with
+  conditional integration (anti-windup) for loops whose outputs are mixed.
+
+Every feedforward works on hold-interval means: the set-point velocity
+v + a T/2 and the mean acceleration over [t_k, t_k+1) (``Reference.rows``), so
+a zero-order-hold force is exact for the rigid body. Pure Python floats.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import NamedTuple
+
+from gantry_twin.models import GantryParameters, ModalModel
+
+from .pid import NO_FEEDBACK, PID, PIDGains
+
+__all__ = [
+    "DEFAULT_BANDWIDTH",
+    "AxisFeedforward",
+    "Bandwidth",
+    "Meas",
+    "ModelFeedforward",
+    "Ref",
+    "axis_masses",
+    "clamp",
+    "commit_within",
+    "common_yaw",
+    "coulomb",
+    "motor_forces",
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class Bandwidth:
+    """Feedback specification shared by all loops of every controller.
+
+    Attributes:
+      crossover_hz: open-loop crossover frequency, Hz.
+      phase_margin_deg: phase margin, degrees.
+      integral_ratio: crossover over integrator corner frequency.
+    """
+
+    crossover_hz: float = 40.0
+    phase_margin_deg: float = 45.0
+    integral_ratio: float = 5.0
+
+    def gains(self, inertia: float, on: bool = True) -> PIDGains:
+        """PID gains for a loop that sees ``inertia`` (kg or kg m^2); zero when not ``on``."""
+        if not on:
+            return NO_FEEDBACK
+        return PIDGains.from_bandwidth(inertia, self.crossover_hz, self.phase_margin_deg,
+                                       self.integral_ratio)
+
+    def describe(self) -> str:
+        """The design rule with its numbers, one line."""
+        return (f"crossover {self.crossover_hz:g} Hz, phase margin {self.phase_margin_deg:g} deg, "
+                f"integrator at crossover/{self.integral_ratio:g}: kp = J wc^2 cos(PM), "
+                f"kd = kp (tan(PM) + 1/{self.integral_ratio:g}) / wc, "
+                f"ki = kp wc / {self.integral_ratio:g}, J the inertia the loop sees")
+
+
+DEFAULT_BANDWIDTH = Bandwidth()
+"""40 Hz crossover, 45 degrees of phase margin, integrator a fifth of the crossover."""
+
+
+class Ref(NamedTuple):
+    """Set-point of one tick: positions (m) and velocities (m/s) at t_k, and the mean
+    accelerations (m/s²) over [t_k, t_k+1), of X1, X2 and Y."""
+
+    x1: float
+    x2: float
+    y: float
+    vx1: float
+    vx2: float
+    vy: float
+    ax1: float
+    ax2: float
+    ay: float
+
+
+class Meas(NamedTuple):
+    """Encoder readings at t_k: positions (m) and velocities (m/s) of X1, X2 and Y."""
+
+    x1: float
+    x2: float
+    y: float
+    vx1: float
+    vx2: float
+    vy: float
+
+
+def coulomb(force: float, velocity: float) -> float:
+    """Coulomb friction ``force`` (N) opposing a motion at ``velocity``: c_c sign(v)."""
+    if velocity > 0.0:
+        return force
+    if velocity < 0.0:
+        return -force
+    return 0.0
+
+
+def common_yaw(a1: float, a2: float, inv_length: float) -> tuple[float, float]:
+    """(X1, X2) -> (X, Θ): the common mode (a1 + a2)/2 and the yaw (a1 - a2)/L_b.
+
+    Works alike on positions, velocities and accelerations (eq. 39's T).
+    """
+    return 0.5 * (a1 + a2), (a1 - a2) * inv_length
+
+
+def motor_forces(f_x: float, f_theta: float, inv_length: float) -> tuple[float, float]:
+    """(F_X, F_Θ) -> (F1, F2) = (F_X/2 + F_Θ/L_b, F_X/2 - F_Θ/L_b), eq. (43)'s P⁻¹."""
+    return 0.5 * f_x + f_theta * inv_length, 0.5 * f_x - f_theta * inv_length
+
+
+def axis_masses(p: GantryParameters) -> tuple[float, float, float]:
+    """Constant mass each motor moves, X1, X2, Y, kg: the payload counted at the centre.
+
+    A per-axis drive knows no payload position, so cross-arm and payload are
+    shared equally by X1 and X2.
+    """
+    shared = (p.m_b + p.m_h) / 2.0
+    return p.m_1 + shared, p.m_2 + shared, p.m_h
+
+
+def clamp(force: float, limit: float) -> float:
+    """``force`` clamped to +-``limit``."""
+    return min(max(force, -limit), limit)
+
+
+def commit_within(pids: Sequence[PID], forces: Sequence[float], limits: Sequence[float]
+                  ) -> None:
+    """Accepts the integration of ``pids`` (after ``propose``) when no force saturates.
+
+    For loops whose outputs are mixed into several motors: one saturated motor
+    holds every integrator that feeds it.
+    """
+    if all(-limit <= force <= limit for force, limit in zip(forces, limits, strict=True)):
+        for pid in pids:
+            pid.commit()
+
+
+class AxisFeedforward:
+    """Per-axis rigid-body and friction feedforward: m_i a + c_g,i v + c_c,i sign(v).
+
+    Args:
+      params: the parameter set the controller believes.
+      dt: control period, s.
+    """
+
+    def __init__(self, params: GantryParameters, dt: float) -> None:
+        p = params
+        self.mass = axis_masses(p)
+        self.viscous = (p.c_g1, p.c_g2, p.c_y)
+        self.coulomb = (p.c_c1, p.c_c2, p.c_cy)
+        self._half_dt = dt / 2.0
+
+    def axis(self, i: int, velocity: float, acceleration: float) -> float:
+        """Feedforward of axis ``i`` (0, 1, 2: X1, X2, Y) for a set-point motion, N."""
+        mean = velocity + acceleration * self._half_dt
+        return (self.mass[i] * acceleration + self.viscous[i] * mean
+                + coulomb(self.coulomb[i], mean))
+
+    def forces(self, ref: Sequence[float]) -> tuple[float, float, float]:
+        """(F1, F2, Fy) feedforward for the tick's set-point, N."""
+        axis = self.axis
+        return axis(0, ref[3], ref[6]), axis(1, ref[4], ref[7]), axis(2, ref[5], ref[8])
+
+
+class ModelFeedforward:
+    """The paper's feedforward by model inversion, in modal coordinates.
+
+    Per tick: φ12 and J from the payload set-point, the modal forces of eqs.
+    (40)-(41) (with the off-diagonal modal damping of eq. 34 kept instead of
+    neglected as in eq. 37, and its (2,2) entry expanded from Φᵀ C_s Φ), eq.
+    (42) for Y, back to the motors with eq. (43), plus the payload anticipation
+    (F1 - F2) L_b/2 = -m_h d Ÿ (eq. 24, sign derived) and per-axis Coulomb.
+
+    Args:
+      params: the parameter set the controller believes.
+      dt: control period, s.
+      anticipation: sign of the payload-torque anticipation (+1 as derived, -1
+        the printed eq. 24, 0 off).
+    """
+
+    def __init__(self, params: GantryParameters, dt: float, anticipation: float = 1.0) -> None:
+        p = params
+        self.modal = ModalModel.of(p)
+        self.length = p.L_b
+        self._inv_length = 1.0 / p.L_b
+        self._half_dt = dt / 2.0
+        self._cg_sum, self._cg_diff = p.c_g1 + p.c_g2, p.c_g1 - p.c_g2
+        self._cb, self._k = p.c_b1 + p.c_b2, p.k_b1 + p.k_b2
+        self._mh, self._cy = p.m_h, p.c_y
+        self._coulomb = (p.c_c1, p.c_c2, p.c_cy)
+        self._anticipation = anticipation * p.m_h * p.d
+
+    def modal_forces(self, ref: Sequence[float]) -> tuple[float, float, float, float]:
+        """(F_η1, F_η2, φ12, J) of the tick's set-point: modal forces (N, N m), m, kg m²."""
+        half_dt, length = self._half_dt, self.length
+        phi = self.modal.phi12(ref[2])
+        _, omega = common_yaw(ref[3], ref[4], self._inv_length)
+        common_a, alpha = common_yaw(ref[6], ref[7], self._inv_length)
+        _, theta = common_yaw(ref[0], ref[1], self._inv_length)
+        deta1 = 0.5 * (ref[3] + ref[4]) - phi * omega
+        ddeta1 = common_a - phi * alpha
+        veta1, veta2 = deta1 + ddeta1 * half_dt, omega + alpha * half_dt
+        inertia = self.modal.inertia(ref[2])
+        c11 = self._cg_sum
+        c12 = c11 * phi + self._cg_diff * length * 0.5
+        c22 = (self._cb + c11 * (length * length * 0.25 + phi * phi)
+               + self._cg_diff * length * phi)
+        f_eta1 = self.modal.total_mass * ddeta1 + c11 * veta1 + c12 * veta2
+        f_eta2 = (inertia * alpha + c12 * veta1 + c22 * veta2
+                  + self._k * (theta + veta2 * half_dt))
+        return f_eta1, f_eta2, phi, inertia
+
+    def motors(self, f_eta1: float, f_eta2: float, phi: float, ref: Sequence[float]
+               ) -> tuple[float, float, float]:
+        """Modal forces to (F1, F2, Fy): eq. (43), anticipation, Y model and Coulomb, N.
+
+        Feedback added to ``f_eta1``, ``f_eta2`` goes through the same map.
+        """
+        half_dt = self._half_dt
+        f_theta = f_eta2 - phi * f_eta1 - self._anticipation * ref[8]
+        f1, f2 = motor_forces(f_eta1, f_theta, self._inv_length)
+        c1, c2, cy = self._coulomb
+        vy = ref[5] + ref[8] * half_dt
+        return (f1 + coulomb(c1, ref[3] + ref[6] * half_dt),
+                f2 + coulomb(c2, ref[4] + ref[7] * half_dt),
+                self._mh * ref[8] + self._cy * vy + coulomb(cy, vy))
+
+    def forces(self, ref: Sequence[float]) -> tuple[float, float, float]:
+        """(F1, F2, Fy) feedforward for the tick's set-point, N."""
+        f_eta1, f_eta2, phi, _ = self.modal_forces(ref)
+        return self.motors(f_eta1, f_eta2, phi, ref)

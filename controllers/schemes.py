@@ -1,0 +1,134 @@
+"""The other schemes of the paper's survey (section 1), built from the kit.
+
+- :class:`MasterSlave`: X1 follows the set-point, X2 follows X1's measured
+  position (Giam, Tan and Huang, 2007);
+- :class:`CrossCoupled`: independent loops plus a coupling loop on the
+  synchronisation error, fed to both motors in opposite senses (Koren's
+  cross-coupled control, 1980);
+- :class:`YawLoop`: the industrial "gantry mode" of Beckhoff and Aerotech
+  drives: a common-mode loop on X = (X1 + X2)/2 and a yaw loop on
+  Θ = (X1 - X2)/L_b, with per-axis feedforward and no payload model.
+
+Every loop follows the same specification (:class:`Bandwidth`) on the inertia it sees.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from gantry_twin.models import GantryParameters, ModalModel
+
+from .base import FeedbackLoops
+from .independent import IndependentAxis
+from .kit import (
+    DEFAULT_BANDWIDTH,
+    AxisFeedforward,
+    Bandwidth,
+    clamp,
+    commit_within,
+    common_yaw,
+    motor_forces,
+)
+from .pid import PID, PIDGains
+
+__all__ = ["COUPLING_RATIO", "CrossCoupled", "MasterSlave", "YawLoop"]
+
+COUPLING_RATIO = 0.5
+"""Cross-coupling gains over the mean X loop's: 0.5 doubles the differential-mode gain."""
+
+
+class MasterSlave(IndependentAxis):
+    """Per-axis loops; the slave X2's position and velocity set-point is X1's measurement.
+
+    Both axes keep the set-point's per-axis feedforward, so the slave is not
+    late by a loop's lag in the rigid-body force, only in its correction.
+    """
+
+    def __init__(self, params: GantryParameters, dt: float, force_limits: Sequence[float],
+                 bandwidth: Bandwidth = DEFAULT_BANDWIDTH) -> None:
+        super().__init__(params, dt, force_limits, bandwidth)
+        self.name = "master-slave"
+        self.design += "; X2's set-point is X1's encoder (master X1, slave X2)"
+
+    def errors(self, ref: Sequence[float], meas: Sequence[float]
+               ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
+        """X2's error is against X1's measurement; X1 and Y against the set-point."""
+        return ((ref[0] - meas[0], ref[3] - meas[3]), (meas[0] - meas[1], meas[3] - meas[4]),
+                (ref[2] - meas[2], ref[5] - meas[5]))
+
+
+class CrossCoupled(IndependentAxis):
+    """Independent loops plus a coupling PID C on e_s = e1 - e2: F1 += C(e_s), F2 -= C(e_s).
+
+    Rule: C's gains are ``COUPLING_RATIO`` times the mean of the X1 and X2
+    loops' gains, so the differential (synchronising) mode sees
+    (1 + 2 ratio) times the per-axis gain, twice at 0.5, while the common mode
+    is untouched.
+    """
+
+    def __init__(self, params: GantryParameters, dt: float, force_limits: Sequence[float],
+                 bandwidth: Bandwidth = DEFAULT_BANDWIDTH,
+                 ratio: float = COUPLING_RATIO) -> None:
+        super().__init__(params, dt, force_limits, bandwidth)
+        self.name = "cross-coupled"
+        (_, g1), (_, g2) = self.loops[0], self.loops[1]
+        coupling = PIDGains(kp=ratio * (g1.kp + g2.kp) / 2, ki=ratio * (g1.ki + g2.ki) / 2,
+                            kd=ratio * (g1.kd + g2.kd) / 2)
+        self.loops = (*self.loops, ("X1-X2", coupling))
+        self._coupling = PID(coupling, dt)
+        self._pids = (*self._pids, self._coupling)
+        self._limits = tuple(force_limits)
+        self.design += (f"; coupling PID on e1 - e2 with {ratio:g} x the mean X gains, "
+                        "+ to F1 and - to F2 (Koren)")
+
+    def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
+        """Forces (F1, F2, Fy) in N (see ``controllers.base.Controller``)."""
+        ff = self.feedforward(ref)
+        (e1, r1), (e2, r2), (ey, ry) = self.errors(ref, meas)
+        pid1, pid2, pidy, _ = self._pids
+        c = self._coupling.propose(e1 - e2, r1 - r2)
+        f1 = pid1.update(e1, r1, ff[0] + c)
+        f2 = pid2.update(e2, r2, ff[1] - c)
+        l1, l2, _ = self._limits
+        if abs(f1) < l1 and abs(f2) < l2:  # either motor at its rating holds the coupling
+            self._coupling.commit()
+        return f1, f2, pidy.update(ey, ry, ff[2])
+
+
+class YawLoop(FeedbackLoops):
+    """Gantry mode: PID on X (total mass) and on Θ (yaw inertia at Y = 0), per-axis FF.
+
+    The yaw loop is tuned on J_b + J_h + (m_1 + m_2) L_b²/4 + m_h d², the yaw
+    inertia with the payload at the centre: the drive knows no payload position.
+    """
+
+    name = "yaw-loop"
+
+    def __init__(self, params: GantryParameters, dt: float, force_limits: Sequence[float],
+                 bandwidth: Bandwidth = DEFAULT_BANDWIDTH) -> None:
+        modal = ModalModel.of(params)
+        loops = (("X", bandwidth.gains(modal.total_mass)),
+                 ("yaw", bandwidth.gains(modal.inertia_fixed)), ("Y", bandwidth.gains(params.m_h)))
+        pids = (PID(loops[0][1], dt), PID(loops[1][1], dt), PID(loops[2][1], dt, force_limits[2]))
+        super().__init__(loops, pids, bandwidth.describe()
+                         + "; X on the total mass, yaw on the yaw inertia at Y = 0")
+        self._feedforward = AxisFeedforward(params, dt)
+        self._inv_length = 1.0 / params.L_b
+        self._limits = tuple(force_limits)
+
+    def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
+        """Forces (F1, F2, Fy) in N (see ``controllers.base.Controller``)."""
+        inv_l = self._inv_length
+        x_r, theta_r = common_yaw(ref[0], ref[1], inv_l)
+        x, theta = common_yaw(meas[0], meas[1], inv_l)
+        vx_r, omega_r = common_yaw(ref[3], ref[4], inv_l)
+        vx, omega = common_yaw(meas[3], meas[4], inv_l)
+        pid_x, pid_yaw, pid_y = self._pids
+        ff1, ff2, ffy = self._feedforward.forces(ref)
+        f1, f2 = motor_forces(pid_x.propose(x_r - x, vx_r - vx),
+                              pid_yaw.propose(theta_r - theta, omega_r - omega), inv_l)
+        f1, f2 = f1 + ff1, f2 + ff2
+        l1, l2, _ = self._limits
+        commit_within((pid_x, pid_yaw), (f1, f2), (l1, l2))
+        fy = pid_y.update(ref[2] - meas[2], ref[5] - meas[5], ffy)
+        return clamp(f1, l1), clamp(f2, l2), fy
