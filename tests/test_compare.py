@@ -16,10 +16,10 @@ from gantry_twin.twin.scenarios import SCENARIOS
 
 
 def test_reduction_is_one_minus_the_ratio() -> None:
-    base = {"peak_force_N": 100.0, "settling_time_s": None, "peak_yaw_rad": 0.0}
-    other = {"peak_force_N": 88.0, "settling_time_s": 0.1, "peak_yaw_rad": 0.0}
+    base = {"peak_force_N": 100.0, "settling_from_start_s": None, "peak_yaw_rad": 0.0}
+    other = {"peak_force_N": 88.0, "settling_from_start_s": 0.1, "peak_yaw_rad": 0.0}
     assert reduction(base, other) == {"peak_force_N": pytest.approx(0.12),
-                                      "settling_time_s": None, "peak_yaw_rad": None}
+                                      "settling_from_start_s": None, "peak_yaw_rad": None}
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +34,7 @@ def _claim(rows: list[dict], metric: str, scenario: str) -> dict:
 def test_p2p_sync_targets(claims: list[dict]) -> None:
     """Done-when targets of the controllers issue, against the per-axis feedforward baseline."""
     assert _claim(claims, "peak_tracking_error_m", "p2p-sync")["reduction_vs_independent"] >= 0.5
-    assert _claim(claims, "settling_time_s", "p2p-sync")["reduction_vs_independent"] >= 0.1
+    assert _claim(claims, "settling_from_start_s", "p2p-sync")["reduction_vs_independent"] >= 0.1
 
 
 def test_ballbar_target(claims: list[dict]) -> None:

@@ -144,7 +144,8 @@ def test_identified_parameters_close_the_loop(table_i: Campaign) -> None:
     for key in ("peak_tracking_error_m", "rms_tracking_error_m", "peak_sync_error_m",
                 "peak_y_error_m"):
         assert identified[key] == pytest.approx(true[key], rel=0.1, abs=1e-7), key
-    assert identified["settling_time_s"] == pytest.approx(true["settling_time_s"], abs=1e-3)
+    assert identified["settling_from_start_s"] == pytest.approx(true["settling_from_start_s"],
+                                                               abs=1e-3)
     assert identified["peak_force_N"] == pytest.approx(true["peak_force_N"], rel=0.1)
 
 

@@ -2,7 +2,7 @@
 
 from .build import apply_parameters, build_model, build_spec, write_xml
 from .machine import ACTUATORS, ENCODERS, GantryTwin
-from .metrics import compute_metrics, settling_time
+from .metrics import compute_metrics, settling
 from .runner import (
     DEFAULT_CONTROL_RATE_HZ,
     Fault,
@@ -33,7 +33,7 @@ __all__ = [
     "control_callback_installed",
     "get_scenario",
     "run_scenario",
-    "settling_time",
+    "settling",
     "simulate",
     "write_xml",
 ]

@@ -19,8 +19,10 @@ __all__ = ["LOWER_IS_BETTER", "Comparison", "compare", "reduction"]
 
 LOWER_IS_BETTER = (
     "peak_tracking_error_m", "rms_tracking_error_m", "peak_y_error_m", "peak_sync_error_m",
-    "settling_time_s", "peak_force_N", "peak_force_y_N", "peak_yaw_rad",
+    "settling_from_start_s", "settling_after_reference_s", "peak_force_N", "peak_force_y_N",
+    "peak_yaw_rad",
     "max_radius_error_m", "mean_radius_error_m", "circular_deviation_m",
+    "iso_circular_deviation_m",
 )
 """Metrics for which ``reduction`` is reported."""
 

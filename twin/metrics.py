@@ -8,26 +8,49 @@ import numpy as np
 
 from .runner import Recording
 
-__all__ = ["circle_metrics", "compute_metrics", "settling_time", "tool_point"]
+__all__ = ["SETTLE_CONFIRM_S", "circle_metrics", "compute_metrics", "least_squares_circle",
+           "settling", "tool_point"]
 
 
-def settling_time(recording: Recording, window: float) -> float | None:
-    """Time from the end of the reference until X1, X2 and Y stay within ``window``.
+SETTLE_CONFIRM_S = 0.02
+"""A stage counts as settled only if it then stays in the band this long (or longer)."""
 
-    Returns:
-      Seconds after ``motion_end``; 0.0 if never outside after it; None if an
-      axis is still outside at the last recorded tick (it never settled).
+
+def settling(recording: Recording, window: float) -> dict[str, Any]:
+    """When X1, X2 and Y enter ``window`` of the final set-point for the last time.
+
+    Returns ``settling_from_start_s`` (from the start of the move: move and
+    settle time), ``settling_after_reference_s`` (from the end of the
+    reference), ``settled`` and ``settle_note``. Both times are None, with a
+    note, when an axis is still outside the band at the end (stuck by static
+    friction, or still moving) or the run ends less than ``SETTLE_CONFIRM_S``
+    after the last entry (nothing confirms it stays).
     """
-    after = recording.time >= recording.reference.motion_end
-    outside = np.any(np.abs(recording.tracking_error) > window, axis=1) & after
-    if not np.any(after):
-        return None
-    if not np.any(outside):
-        return 0.0
-    last = int(np.flatnonzero(outside)[-1])
-    if last == recording.ticks - 1:
-        return None
-    return float(recording.time[last + 1] - recording.reference.motion_end)
+    ref = recording.reference
+    n = recording.ticks
+    if n == 0 or recording.time[-1] < ref.motion_end:
+        return _unsettled("the run ended before the reference did")
+    offset = np.abs(recording.position - ref.position[-1])
+    outside = np.flatnonzero(np.any(offset > window, axis=1))
+    entry = int(outside[-1]) + 1 if len(outside) else 0
+    if entry >= n:
+        axes = [name for name, off in zip(("X1", "X2", "Y"), offset[-1], strict=True)
+                if off > window]
+        still = np.all(recording.velocity[-1, [("X1", "X2", "Y").index(a) for a in axes]] == 0.0)
+        how = "held at rest by static friction" if still else "still moving"
+        return _unsettled(f"{', '.join(axes)} outside +-{window:g} m at the end ({how})")
+    if recording.time[-1] - recording.time[entry] < SETTLE_CONFIRM_S:
+        return _unsettled(f"in the band only {recording.time[-1] - recording.time[entry]:.4f} s "
+                          f"before the run ended (< {SETTLE_CONFIRM_S} s)")
+    at = float(recording.time[entry])
+    return {"settling_from_start_s": max(at - ref.motion_start, 0.0),
+            "settling_after_reference_s": max(at - ref.motion_end, 0.0), "settled": True,
+            "settle_note": None}
+
+
+def _unsettled(note: str) -> dict[str, Any]:
+    return {"settling_from_start_s": None, "settling_after_reference_s": None,
+            "settled": False, "settle_note": note}
 
 
 def tool_point(position: np.ndarray, rail_spacing: float) -> np.ndarray:
@@ -47,20 +70,55 @@ def circle_metrics(recording: Recording, center: tuple[float, float], radius: fl
                    rail_spacing: float) -> dict[str, float]:
     """Radius errors of the tool point during the motion, as a ballbar measures them.
 
-    Returns:
-      ``max_radius_error_m`` (max |r - R|), ``mean_radius_error_m`` (mean |r - R|)
-      and ``circular_deviation_m`` (max r - min r), r the distance to ``center``.
+    Returns the paper's figures about the nominal centre, over the whole
+    motion: ``max_radius_error_m`` (max |r - R|), ``mean_radius_error_m``
+    (mean |r - R|), ``circular_deviation_m`` (max r - min r); and ISO 230-4's
+    on the constant-speed lap, about the least-squares circle:
+    ``iso_circular_deviation_m`` (G: max - min radial distance),
+    ``iso_radius_deviation_m`` (least-squares radius - R) and
+    ``iso_center_offset_m`` (least-squares centre from the nominal one).
     """
+    recording = recording.before_fault()
     ref = recording.reference
     moving = (recording.time >= ref.motion_start) & (recording.time <= ref.motion_end)
     tool = tool_point(recording.position[moving], rail_spacing)
     r = np.hypot(tool[:, 0] - center[0], tool[:, 1] - center[1])
     error = np.abs(r - radius)
-    return {
+    out = {
         "max_radius_error_m": float(error.max()),
         "mean_radius_error_m": float(error.mean()),
         "circular_deviation_m": float(r.max() - r.min()),
     }
+    velocity = ref.velocity[: recording.ticks]
+    speed = np.hypot(0.5 * (velocity[:, 0] + velocity[:, 1]), velocity[:, 2])
+    cruise = speed >= speed.max() * (1.0 - 1e-9)
+    if cruise.sum() >= 3:
+        xc, yc, rc = least_squares_circle(tool_point(recording.position[cruise], rail_spacing))
+        points = tool_point(recording.position[cruise], rail_spacing)
+        rr = np.hypot(points[:, 0] - xc, points[:, 1] - yc)
+        out.update({"iso_circular_deviation_m": float(rr.max() - rr.min()),
+                    "iso_radius_deviation_m": float(rc - radius),
+                    "iso_center_offset_m": float(np.hypot(xc - center[0], yc - center[1]))})
+    return out
+
+
+def least_squares_circle(points: np.ndarray) -> tuple[float, float, float]:
+    """Centre (x, y) and radius of the circle minimising the radial residuals, m.
+
+    An algebraic fit (Kasa) starts two Gauss-Newton steps on the geometric
+    residuals |p - c| - R, which ISO 230-4's least-squares circle minimises.
+    """
+    x, y = points[:, 0], points[:, 1]
+    a = np.column_stack([2.0 * x, 2.0 * y, np.ones_like(x)])
+    (xc, yc, c), *_ = np.linalg.lstsq(a, x * x + y * y, rcond=None)
+    rc = float(np.sqrt(c + xc * xc + yc * yc))
+    for _ in range(2):
+        dx, dy = x - xc, y - yc
+        d = np.hypot(dx, dy)
+        jac = np.column_stack([-dx / d, -dy / d, -np.ones_like(d)])
+        step, *_ = np.linalg.lstsq(jac, -(d - rc), rcond=None)
+        xc, yc, rc = xc + step[0], yc + step[1], rc + step[2]
+    return float(xc), float(yc), float(rc)
 
 
 def compute_metrics(recording: Recording, settle_window: float) -> dict[str, Any]:
@@ -73,17 +131,17 @@ def compute_metrics(recording: Recording, settle_window: float) -> dict[str, Any
       ``peak_tracking_error_m`` (max over X1, X2, during motion),
       ``rms_tracking_error_m`` (X1 and X2, during motion),
       ``peak_y_error_m`` (during motion), ``peak_sync_error_m``
-      (max |(X1 - X2) - (X1ref - X2ref)|, whole run), ``settling_time_s``
-      (None when it never settles, then ``settled`` is False),
+      (max |(X1 - X2) - (X1ref - X2ref)|, whole run), the settling times of
+      :func:`settling` (None when it never settles, then ``settled`` is False),
       ``peak_force_N`` (max |F1|, |F2|), ``peak_force_y_N``, ``peak_yaw_rad``,
       ``duration_s``.
     """
+    recording = recording.before_fault()
     ref = recording.reference
     error = recording.tracking_error
     moving = (recording.time >= ref.motion_start) & (recording.time <= ref.motion_end)
     xy_moving = error[moving]
     sync_ref = ref.position[: recording.ticks, 0] - ref.position[: recording.ticks, 1]
-    settle = settling_time(recording, settle_window)
 
     def peak(values: np.ndarray) -> float:
         return float(np.max(np.abs(values))) if values.size else 0.0
@@ -94,8 +152,7 @@ def compute_metrics(recording: Recording, settle_window: float) -> dict[str, Any
         if len(xy_moving) else 0.0,
         "peak_y_error_m": peak(xy_moving[:, 2]),
         "peak_sync_error_m": peak(recording.sync_error - sync_ref),
-        "settling_time_s": settle,
-        "settled": settle is not None,
+        **settling(recording, settle_window),
         "settle_window_m": settle_window,
         "peak_force_N": peak(recording.force[:, :2]),
         "peak_force_y_N": peak(recording.force[:, 2]),

@@ -82,6 +82,20 @@ class Recording:
         """Number of recorded ticks."""
         return len(self.time)
 
+    def before_fault(self) -> Recording:
+        """The ticks before the one that tripped (all of them when nothing did).
+
+        The tripping tick holds what tripped it (a diverged state, a NaN), so
+        metrics of a faulted run leave it out.
+        """
+        if self.fault is None or self.ticks == 0:
+            return self
+        n = self.ticks - 1
+        return dataclasses.replace(self, time=self.time[:n], position=self.position[:n],
+                                   velocity=self.velocity[:n], force=self.force[:n],
+                                   yaw=self.yaw[:n],
+                                   base=None if self.base is None else self.base[:n])
+
     @property
     def sync_error(self) -> np.ndarray:
         """Synchronisation error X1 - X2 at each tick, m."""
