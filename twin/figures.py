@@ -16,29 +16,37 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .metrics import tool_point
+from .palette import controller_color
 from .session import RunResult
 
 __all__ = ["write_report"]
 
-_COLORS = {"independent": "#d95f02", "decoupled": "#1b9e77", "twin": "#1b9e77",
-           "model": "#7570b3"}
 
 
 def _errors_figure(path: pathlib.Path, title: str,
-                   series: dict[str, tuple[np.ndarray, dict[str, np.ndarray]]]) -> None:
-    """Four panels: X1, X2, Y errors and the synchronisation error, µm; forces if given."""
+                   series: dict[str, tuple[np.ndarray, dict[str, np.ndarray]]],
+                   symlog: bool = False) -> None:
+    """Four panels: X1, X2, Y errors and the synchronisation error, µm; forces if given.
+
+    ``symlog``: errors on a symmetric log axis (linear within +-0.001 µm), so
+    controllers a thousand times apart stay readable on one panel.
+    """
     keys = ["X1", "X2", "Y", "sync", *(["F1", "F2"] if "F1" in next(iter(series.values()))[1]
                                       else [])]
     fig, axes = plt.subplots(len(keys), 1, figsize=(8, 1.9 * len(keys)), sharex=True)
     for ax, key in zip(axes, keys, strict=True):
         for label, (time, signals) in series.items():
-            ax.plot(time, signals[key], lw=0.9, label=label, color=_COLORS.get(label))
+            ax.plot(time, signals[key], lw=0.9, label=label, color=controller_color(label))
         unit = "N" if key.startswith("F") else "µm"
+        if symlog and unit == "µm":
+            ax.set_yscale("symlog", linthresh=1e-3)
         name = {"sync": "X1 - X2 error"}.get(key, f"{key} {'force' if unit == 'N' else 'error'}")
         ax.set_ylabel(f"{name} ({unit})")
         ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right")
-    axes[0].set_title(title)
+    # Above the first panel, outside the data.
+    axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.02), fontsize=8, frameon=False,
+                   ncol=min(len(series), 4))
+    fig.suptitle(title)
     axes[-1].set_xlabel("time (s)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -56,9 +64,13 @@ def _run_series(run: RunResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
 
 def _ballbar_figure(path: pathlib.Path, runs: list[RunResult], gain: float = 1e5) -> None:
     """Fig. 7: the radius error, amplified, around the reference circle, per controller."""
-    fig, axes = plt.subplots(1, len(runs), subplot_kw={"projection": "polar"},
-                             figsize=(5 * len(runs), 5))
-    for ax, run in zip(np.atleast_1d(axes), runs, strict=True):
+    columns = min(len(runs), 4)
+    rows = -(-len(runs) // columns)
+    fig, axes = plt.subplots(rows, columns, subplot_kw={"projection": "polar"},
+                             figsize=(5 * columns, 5 * rows), squeeze=False)
+    for ax in axes.flat[len(runs):]:
+        ax.set_visible(False)
+    for ax, run in zip(axes.flat, runs, strict=False):
         scenario, rec = run.scenario, run.recording
         moving = (rec.time >= rec.reference.motion_start) & (rec.time <= rec.reference.motion_end)
         tool = tool_point(rec.position[moving], run.params.L_b)
@@ -68,7 +80,7 @@ def _ballbar_figure(path: pathlib.Path, runs: list[RunResult], gain: float = 1e5
         ax.plot(np.linspace(0, 2 * np.pi, 361), np.full(361, scenario.radius * 1e3), "k-.",
                 lw=0.8, label="reference")
         ax.plot(angle, (scenario.radius + gain * (r - scenario.radius)) * 1e3, lw=0.8,
-                color=_COLORS.get(run.controller.name), label=run.controller.name)
+                color=controller_color(run.controller.name), label=run.controller.name)
         ax.set_title(f"{run.controller.name}: max |r - R| = "
                      f"{1e6 * run.metrics['max_radius_error_m']:.2f} µm", fontsize=10)
         ax.set_rticks([])
@@ -99,12 +111,17 @@ def write_report(out: pathlib.Path, runs: dict[str, dict[str, RunResult]],
         _errors_figure(out / f"fig{number}_{scenario}.png",
                        f"Fig. {number}: {scenario}, independent against decoupled",
                        {name: _run_series(pair[name]) for name in ("independent", "decoupled")})
+        _errors_figure(out / f"fig{number}_{scenario}_all_controllers.png",
+                       f"Fig. {number}: {scenario}, every registered controller",
+                       {name: _run_series(run) for name, run in pair.items()}, symlog=True)
     _ballbar_figure(out / "fig7_ballbar.png",
                     [runs["ballbar"][name] for name in ("independent", "decoupled")])
-    claim_rows = [[c["claim"], c["paper"], f"{c['values']['independent']:.4g}",
-                   f"{c['values']['decoupled']:.4g}",
-                   "n/a" if c["reduction_vs_independent"] is None
-                   else f"{100 * c['reduction_vs_independent']:+.1f} %"] for c in claims]
+    _ballbar_figure(out / "fig7_ballbar_all_controllers.png", list(runs["ballbar"].values()))
+    names = list(runs["ballbar"])
+    claim_rows = [[c["claim"], c["paper"], *(f"{c['values'][n]:.4g}" if c["values"][n] is not None
+                                             else "n/a" for n in names),
+                   *("n/a" if c["reductions"][n] is None else f"{100 * c['reductions'][n]:+.1f} %"
+                     for n in names if n != "independent")] for c in claims]
     id_rows = [[k, f"{r['true']:.6g}", f"{r['identified']:.6g}",
                 "n/a" if r["rel_error"] is None else f"{100 * r['rel_error']:+.3f} %",
                 r["source"]] for k, r in identified["parameters"].items()]
@@ -115,8 +132,9 @@ def write_report(out: pathlib.Path, runs: dict[str, dict[str, RunResult]],
             "td,th{border:1px solid #ccc;padding:2px 6px}table{border-collapse:collapse}</style>"
             "<h1>gantry-twin report</h1><p>Produced by <code>gantry-twin report</code> on the "
             "Table I twin.</p><h2>The paper's claims</h2>"
-            + _table_html(claim_rows, ["claim", "paper", "independent", "decoupled",
-                                       "reduction"])
+            + _table_html(claim_rows, ["claim", "paper", *names,
+                                       *(f"{n} vs independent" for n in names
+                                         if n != "independent")])
             + "<h2>Identified against true</h2>"
             + _table_html(id_rows, ["parameter", "true", "identified", "error", "from"])
             + images)
