@@ -148,9 +148,7 @@ def _cmd_gains(args: argparse.Namespace) -> int:
     dt = 1.0 / args.control_rate
     for name in CONTROLLERS:
         print(f"{name}: {CONTROLLERS[name][1]}")
-        controller = make_controller(name, params, dt, (math.inf,) * 3)
-        print(f"{name}:")
-        report.print_gains(controller)
+        report.print_gains(make_controller(name, params, dt, (math.inf,) * 3))
     return 0
 
 

@@ -49,10 +49,14 @@ def _percent(value: float | None) -> str:
     return "n/a" if value is None else f"{100.0 * value:+.1f} %"
 
 
+_ROTATIONS = ("eta2", "yaw")
+"""Loops on the yaw angle: their gains are torques per radian."""
+
+
 def print_gains(controller: Controller) -> None:
     """The controller's loops and their gains, then the design rule."""
     for axis, gains in controller.loops:
-        units = ("N m/rad, N m/(rad s), N m s/rad" if axis == "eta2"
+        units = ("N m/rad, N m/(rad s), N m s/rad" if axis in _ROTATIONS
                  else "N/m, N/(m s), N s/m")
         print(f"  {controller.name} {axis} loop: kp {gains.kp:.4g}, ki {gains.ki:.4g}, "
               f"kd {gains.kd:.4g} ({units})")
