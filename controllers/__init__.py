@@ -22,6 +22,7 @@ from .kit import (
     clamp,
     commit_within,
     common_yaw,
+    common_yaw_errors,
     coulomb,
     motor_forces,
 )
@@ -61,6 +62,7 @@ __all__ = [
     "clamp",
     "commit_within",
     "common_yaw",
+    "common_yaw_errors",
     "coulomb",
     "jerk_limited",
     "make_controller",

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from gantry_twin.models import GantryParameters
 
 from .base import FeedbackLoops
-from .kit import DEFAULT_BANDWIDTH, Bandwidth, ModelFeedforward, clamp, common_yaw
+from .kit import DEFAULT_BANDWIDTH, Bandwidth, ModelFeedforward, clamp, common_yaw_errors
 from .pid import PID
 
 __all__ = ["Decoupled"]
@@ -56,17 +56,11 @@ class Decoupled(FeedbackLoops):
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         """Forces (F1, F2, Fy) in N (see ``controllers.base.Controller``)."""
         ff1, ff2, phi, inertia = self._model.modal_forces(ref)
-        inv_l = self._inv_length
         # (X1, X2) -> (X, Θ) -> (η1, η2), eq. (39); one φ12 for reference and measurement.
-        x_r, theta_r = common_yaw(ref[0], ref[1], inv_l)
-        x, theta = common_yaw(meas[0], meas[1], inv_l)
-        vx_r, omega_r = common_yaw(ref[3], ref[4], inv_l)
-        vx, omega = common_yaw(meas[3], meas[4], inv_l)
+        e_x, e_theta, r_x, r_theta = common_yaw_errors(ref, meas, self._inv_length)
         pid1, pid2, pidy = self._pids
-        f_eta1 = ff1 + pid1.propose(x_r - phi * theta_r - (x - phi * theta),
-                                    vx_r - phi * omega_r - (vx - phi * omega))
-        f_eta2 = ff2 + inertia / self._inertia_design * pid2.propose(theta_r - theta,
-                                                                      omega_r - omega)
+        f_eta1 = ff1 + pid1.propose(e_x - phi * e_theta, r_x - phi * r_theta)
+        f_eta2 = ff2 + inertia / self._inertia_design * pid2.propose(e_theta, r_theta)
         f1, f2, fy = self._model.motors(f_eta1, f_eta2, phi, ref)
         fy += pidy.propose(ref[2] - meas[2], ref[5] - meas[5])
         return self._saturate(f1, f2, fy, ref[2] - meas[2])

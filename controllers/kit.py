@@ -38,6 +38,7 @@ __all__ = [
     "clamp",
     "commit_within",
     "common_yaw",
+    "common_yaw_errors",
     "coulomb",
     "motor_forces",
 ]
@@ -117,6 +118,14 @@ def common_yaw(a1: float, a2: float, inv_length: float) -> tuple[float, float]:
     Works alike on positions, velocities and accelerations (eq. 39's T).
     """
     return 0.5 * (a1 + a2), (a1 - a2) * inv_length
+
+
+def common_yaw_errors(ref: Sequence[float], meas: Sequence[float], inv_length: float
+                      ) -> tuple[float, float, float, float]:
+    """Set-point minus encoder in (X, Θ): e_X, e_Θ and their rates, m, rad, m/s, rad/s."""
+    e1, e2 = ref[0] - meas[0], ref[1] - meas[1]
+    r1, r2 = ref[3] - meas[3], ref[4] - meas[4]
+    return 0.5 * (e1 + e2), (e1 - e2) * inv_length, 0.5 * (r1 + r2), (r1 - r2) * inv_length
 
 
 def motor_forces(f_x: float, f_theta: float, inv_length: float) -> tuple[float, float]:

@@ -26,7 +26,7 @@ from .kit import (
     Bandwidth,
     clamp,
     commit_within,
-    common_yaw,
+    common_yaw_errors,
     motor_forces,
 )
 from .pid import PID, PIDGains
@@ -118,15 +118,11 @@ class YawLoop(FeedbackLoops):
 
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         """Forces (F1, F2, Fy) in N (see ``controllers.base.Controller``)."""
-        inv_l = self._inv_length
-        x_r, theta_r = common_yaw(ref[0], ref[1], inv_l)
-        x, theta = common_yaw(meas[0], meas[1], inv_l)
-        vx_r, omega_r = common_yaw(ref[3], ref[4], inv_l)
-        vx, omega = common_yaw(meas[3], meas[4], inv_l)
+        e_x, e_theta, r_x, r_theta = common_yaw_errors(ref, meas, self._inv_length)
         pid_x, pid_yaw, pid_y = self._pids
         ff1, ff2, ffy = self._feedforward.forces(ref)
-        f1, f2 = motor_forces(pid_x.propose(x_r - x, vx_r - vx),
-                              pid_yaw.propose(theta_r - theta, omega_r - omega), inv_l)
+        f1, f2 = motor_forces(pid_x.propose(e_x, r_x), pid_yaw.propose(e_theta, r_theta),
+                              self._inv_length)
         f1, f2 = f1 + ff1, f2 + ff2
         l1, l2, _ = self._limits
         commit_within((pid_x, pid_yaw), (f1, f2), (l1, l2))
