@@ -14,7 +14,7 @@ import gantry_twin as gt
 from gantry_twin.controllers import CONTROLLERS, Ref
 from gantry_twin.models import TABLE_I, ModalModel, mass_matrix
 from gantry_twin.models.realism import parse_realism
-from gantry_twin.twin.cli import main
+from gantry_twin.twin.app.cli import main
 
 SCENARIOS = ("p2p-sync", "p2p-diagonal", "ballbar")
 PAPER = parse_realism("paper")

@@ -15,7 +15,7 @@ import pytest
 from gantry_twin.controllers import IndependentAxis
 from gantry_twin.models import TABLE_I
 from gantry_twin.twin import GantryTwin, compute_metrics, get_scenario, simulate
-from gantry_twin.twin.cli import main
+from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.session import RunResult
 from gantry_twin.twin.viewing import write_recording
 
@@ -151,11 +151,11 @@ def test_report_writes_the_figures_and_the_index(tmp_path: pathlib.Path) -> None
 
 def test_spawn_opens_the_viewer_with_analytics_off(tmp_path: pathlib.Path,
                                                     monkeypatch: pytest.MonkeyPatch) -> None:
-    from gantry_twin.twin import viewing
+    from gantry_twin.twin.viewing import recording
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     launched = []
-    monkeypatch.setattr(viewing, "_launch",
+    monkeypatch.setattr(recording, "_launch",
                         lambda command, **kwargs: launched.append((command, kwargs)))
     assert main(["run", "p2p-sync", "--spawn"]) == 0
     (command, kwargs), = launched

@@ -8,10 +8,9 @@ from typing import Any
 
 from gantry_twin.controllers import CONTROLLERS, DEFAULT_BANDWIDTH, Bandwidth
 from gantry_twin.models import TABLE_I, GantryParameters
-
-from .compare import reduction
-from .scenarios import SCENARIOS
-from .session import RunResult, run_scenario
+from gantry_twin.twin.compare import reduction
+from gantry_twin.twin.scenarios import SCENARIOS
+from gantry_twin.twin.session import RunResult, run_scenario
 
 __all__ = ["CLAIMS", "Claim", "built_ins", "claims_table", "run_experiments"]
 

@@ -19,8 +19,11 @@ from typing import Any, NoReturn
 
 from gantry_twin.controllers import CONTROLLERS
 from gantry_twin.models import TABLE_I
+from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
+from gantry_twin.twin.scenarios import SCENARIOS, get_scenario
+from gantry_twin.twin.series import SERIES_FORMATS
 
-from . import report
+from . import tables
 from .cli_support import (
     EXIT_BAD_INPUT,
     InputError,
@@ -43,9 +46,6 @@ from .cli_support import (
     write_rrd,
     write_series_files,
 )
-from .runner import DEFAULT_CONTROL_RATE_HZ
-from .scenarios import SCENARIOS, get_scenario
-from .series import SERIES_FORMATS
 
 __all__ = ["main"]
 
@@ -68,15 +68,15 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .session import run_scenario
+    from gantry_twin.twin.session import run_scenario
 
     scenario = get_scenario(args.scenario)
     result = run_scenario(scenario, args.controller, params=machine_params(args.params),
                           model_params=believed_params(args), control_rate_hz=args.control_rate,
                           **realism_options(args), **supervision_options(args))
     print(f"scenario {result.scenario.name}, controller {result.controller.name}")
-    report.print_gains(result.controller)
-    report.print_table([(key, report.format_value(value))
+    tables.print_gains(result.controller)
+    tables.print_table([(key, tables.format_value(value))
                         for key, value in result.metrics.items()])
     if args.json is not None:
         write_json(args.json, result.as_json())
@@ -87,7 +87,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from .compare import compare
+    from gantry_twin.twin.compare import compare
 
     scenario = get_scenario(args.scenario)
     comparison = compare(scenario, args.controllers, params=machine_params(args.params),
@@ -97,8 +97,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     print(f"scenario {comparison.scenario.name}: {comparison.scenario.description}")
     runs = list(comparison.runs.values())
     for run in runs:
-        report.print_gains(run.controller)
-    report.print_comparison(comparison)
+        tables.print_gains(run.controller)
+    tables.print_comparison(comparison)
     if args.json is not None:
         write_json(args.json, comparison.as_json())
     if args.series is not None:
@@ -121,20 +121,20 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     machine = realism_options(args)
     runs = experiments_with_progress(params, model)
     rows = claims_table(runs)
-    report.print_claims(rows)
+    tables.print_claims(rows)
     payload: dict[str, Any] = {"claims": rows}
     print("\nevery registered controller against independent (reduction):")
-    report.print_claim_reductions(rows)
+    tables.print_claim_reductions(rows)
     faulted = [run for by_controller in runs.values() for run in by_controller.values()]
     if machine["realism"].active:
         real = experiments_with_progress(params, model, **machine)
         payload["claims_realism"] = claims_table(real)
         payload["realism"], payload["seed"] = machine["realism"].as_dict(), machine["seed"]
         print(f"\nunder realism ({', '.join(machine['realism'].active)}):")
-        report.print_claims(payload["claims_realism"])
+        tables.print_claims(payload["claims_realism"])
         print("\nthe paper, the exact twin and the twin with realism (reduction, decoupled "
               "against independent):")
-        report.print_claim_columns(rows, payload["claims_realism"])
+        tables.print_claim_columns(rows, payload["claims_realism"])
         faulted += [run for by_controller in real.values() for run in by_controller.values()]
     if args.json is not None:
         write_json(args.json, payload)
@@ -148,7 +148,7 @@ def _cmd_gains(args: argparse.Namespace) -> int:
     dt = 1.0 / args.control_rate
     for name in CONTROLLERS:
         print(f"{name}: {CONTROLLERS[name][1]}")
-        report.print_gains(make_controller(name, params, dt, (math.inf,) * 3))
+        tables.print_gains(make_controller(name, params, dt, (math.inf,) * 3))
     return 0
 
 
@@ -160,11 +160,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print("gantry-twin demo: the paper's three experiments on the Table I twin, "
           "decoupling against independent-axis control")
     runs = experiments_with_progress(TABLE_I)
-    report.print_claims(claims_table(runs))
+    tables.print_claims(claims_table(runs))
     print("\nthe paper's identification campaign on the same twin:")
     campaign = identify_with_progress(TABLE_I)
     identified = comparison(campaign, TABLE_I)
-    report.print_identification(identified)
+    tables.print_identification(identified)
     write_rrd(args, [run for by_controller in runs.values() for run in by_controller.values()],
               by_scenario=True, campaign=campaign, identified=identified)
     return report_faults([run for by_controller in runs.values() for run in by_controller.values()])
@@ -177,10 +177,10 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     params = machine_params(args.params)
     campaign = identify_with_progress(params, **realism_options(args))
     result = comparison(campaign, params)
-    report.print_identification(result)
+    tables.print_identification(result)
     if args.sysid:
         result["sysid"] = sysid_rows(params, campaign)
-        report.print_sysid(result["sysid"])
+        tables.print_sysid(result["sysid"])
     if args.json is not None:
         write_json(args.json, result)
     write_rrd(args, [], campaign=campaign, identified=result)
@@ -201,11 +201,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     result = validate_model(machine, model)
     print("simplified model (eqs. 11-17, identified parameters) against the twin, "
           "p2p-diagonal (Fig. 3)")
-    report.print_validation(result)
+    tables.print_validation(result)
     if args.json is not None:
         write_json(args.json, {name: {k: v for k, v in entry.items() if k != "series"}
                                 for name, entry in result.items()})
-    from .viewing import write_validation
+    from gantry_twin.twin.viewing import write_validation
 
     deliver_recording(args, lambda path: write_validation(path, result))
     return 0
@@ -215,8 +215,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from gantry_twin.identification import comparison
     from gantry_twin.identification.validation import validate_model
 
-    from .figures import write_report
     from .paper import claims_table
+    from .report import write_report
 
     params = machine_params(args.params)
     runs = experiments_with_progress(params)
@@ -234,7 +234,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
-    from .build import write_xml
+    from gantry_twin.twin.build import write_xml
 
     try:
         write_xml(machine_params(args.params), args.xml)
@@ -245,10 +245,10 @@ def _cmd_model(args: argparse.Namespace) -> int:
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
-    from .fidelity import fidelity_report
+    from gantry_twin.twin.fidelity import fidelity_report
 
     result = fidelity_report(machine_params(args.params))
-    report.print_fidelity(result)
+    tables.print_fidelity(result)
     if args.json is not None:
         write_json(args.json, result)
     return 0
@@ -259,7 +259,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     result = run_bench(repeats=args.repeats, control_rate_hz=args.control_rate,
                        controller=args.controller)
-    report.print_bench(result)
+    tables.print_bench(result)
     if args.json is not None:
         write_json(args.json, result)
     return 0

@@ -13,7 +13,7 @@ from typing import Any
 from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
 from gantry_twin.models.realism import EXACT, PHENOMENA, Realism, parse_realism
 
-from . import report
+from . import tables
 
 __all__ = [
     "EXIT_BAD_INPUT",
@@ -79,7 +79,7 @@ def add_realism_options(parser: argparse.ArgumentParser) -> None:
 
 def realism_options(args: argparse.Namespace) -> dict[str, Any]:
     """``{"realism", "seed"}`` from --realism/--seed; prints the seed a realism run uses."""
-    from .machine import resolve_seed
+    from gantry_twin.twin.machine import resolve_seed
 
     realism = EXACT if args.realism is None else parse_realism(args.realism)
     seed = resolve_seed(realism, args.seed)
@@ -90,8 +90,8 @@ def realism_options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def add_supervision_options(parser: argparse.ArgumentParser) -> None:
-    from .injection import INJECTIONS
-    from .supervision import DEFAULT_LIMITS
+    from gantry_twin.twin.injection import INJECTIONS
+    from gantry_twin.twin.supervision import DEFAULT_LIMITS
 
     limits = DEFAULT_LIMITS
 
@@ -118,8 +118,8 @@ def add_supervision_options(parser: argparse.ArgumentParser) -> None:
 
 def supervision_options(args: argparse.Namespace) -> dict[str, Any]:
     """``{"limits", "injection"}`` from the supervision options."""
-    from .injection import parse_injection
-    from .supervision import Limits
+    from gantry_twin.twin.injection import parse_injection
+    from gantry_twin.twin.supervision import Limits
 
     limits = None
     if not args.no_supervision:
@@ -183,7 +183,7 @@ def controller_list(text: str) -> list[str]:
 
 def series_path(text: str) -> str:
     """argparse type of ``--series``: a .csv or .parquet file name."""
-    from .series import check_series_path
+    from gantry_twin.twin.series import check_series_path
 
     try:
         return str(check_series_path(text))
@@ -193,7 +193,7 @@ def series_path(text: str) -> str:
 
 def write_series_files(targets: Sequence[tuple[str | pathlib.Path, Any]]) -> None:
     """Writes each (path, run)'s time series, creating folders; one-line errors."""
-    from .series import write_series
+    from gantry_twin.twin.series import write_series
 
     for path, run in targets:
         path = pathlib.Path(path)
@@ -207,7 +207,7 @@ def write_series_files(targets: Sequence[tuple[str | pathlib.Path, Any]]) -> Non
 
 def deliver_recording(args: argparse.Namespace, write: Any) -> None:
     """Writes a recording with ``write(path)`` to --rrd, and opens it with --spawn."""
-    from . import viewing
+    from gantry_twin.twin import viewing
 
     spawn = getattr(args, "spawn", False)
     path = args.rrd or (str(viewing.scratch_recording()) if spawn else None)
@@ -227,9 +227,9 @@ def deliver_recording(args: argparse.Namespace, write: Any) -> None:
 def write_rrd(args: argparse.Namespace, runs: Sequence[Any], by_scenario: bool = False,
                campaign: Any = None, identified: dict[str, Any] | None = None) -> None:
     """A Rerun recording of ``runs`` (and of an identification campaign)."""
-    from .viewing import YAW_GAIN, write_recording
+    from gantry_twin.twin.viewing import YAW_GAIN, write_recording
 
-    table = report.identification_markdown(identified) if identified else ""
+    table = tables.identification_markdown(identified) if identified else ""
     gain = getattr(args, "yaw_gain", None) or YAW_GAIN
     deliver_recording(args, lambda path: write_recording(path, runs, yaw_gain=gain,
                                                 by_scenario=by_scenario, campaign=campaign,
@@ -270,8 +270,7 @@ def identify_with_progress(params: GantryParameters, realism: Realism = EXACT,
                            seed: int | None = None) -> Any:
     """Runs the campaign with a progress bar on stderr."""
     from gantry_twin.identification import EXPERIMENTS, Bench, run_campaign
-
-    from .machine import GantryTwin
+    from gantry_twin.twin.machine import GantryTwin
 
     # Noisy encoders: fit 2 ms means (20 ticks), as an engineer filters such data.
     interval = 1 if realism.encoder is None else 20
@@ -305,8 +304,7 @@ def sysid_rows(params: GantryParameters, campaign: Any) -> dict[str, Any]:
         sysid_cross_check,
         sysid_table,
     )
-
-    from .machine import GantryTwin
+    from gantry_twin.twin.machine import GantryTwin
 
     print("mujoco.sysid cross-check (starts 30 % off; about six minutes) ...",
           file=sys.stderr)

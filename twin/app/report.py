@@ -15,9 +15,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .metrics import tool_point
-from .palette import controller_color
-from .session import RunResult
+from gantry_twin.twin.metrics import tool_point
+from gantry_twin.twin.session import RunResult
+from gantry_twin.twin.viewing.palette import controller_color
 
 __all__ = ["write_report"]
 

@@ -24,8 +24,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from gantry_twin.models import GantryParameters
-
-from .session import RunResult
+from gantry_twin.twin.session import RunResult
 
 __all__ = ["BALLBAR_GAIN", "YAW_GAIN", "scratch_recording", "spawn_viewer", "write_recording",
            "write_validation"]
@@ -88,7 +87,7 @@ def _send_scene(rec: rr.RecordingStream, prefix: str, run: RunResult, yaw_gain: 
 
 def _send_ballbar(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
     """The tool point's radius error, amplified, around the reference circle (2D)."""
-    from .metrics import tool_point
+    from gantry_twin.twin.metrics import tool_point
 
     scenario, recording = run.scenario, run.recording
     cx, cy = scenario.center

@@ -17,10 +17,9 @@ from typing import Any
 import mujoco
 
 from gantry_twin.controllers import make_controller
-
-from .machine import GantryTwin
-from .runner import DEFAULT_CONTROL_RATE_HZ, simulate
-from .scenarios import get_scenario
+from gantry_twin.twin.machine import GantryTwin
+from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ, simulate
+from gantry_twin.twin.scenarios import get_scenario
 
 __all__ = ["run_bench"]
 
@@ -52,8 +51,8 @@ def _recording_overhead(rate_hz: float, controller_name: str, repeats: int) -> d
     """Best-of wall time of a headless p2p-sync run, and of writing its Rerun recording."""
     import tempfile
 
-    from .session import run_scenario
-    from .viewing import write_recording
+    from gantry_twin.twin.session import run_scenario
+    from gantry_twin.twin.viewing import write_recording
 
     scenario = get_scenario("p2p-sync")
     run_times, write_times = [], []

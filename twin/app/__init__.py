@@ -1,0 +1,2 @@
+"""The applications on the twin: the command line, its tables, the report, the paper's
+claims and the benchmark."""
