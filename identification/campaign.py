@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import Any
 
 from gantry_twin.models import GantryParameters
+from gantry_twin.twin import interrupt
 
 from . import experiments as exp
 from .experiments import Bench, ExperimentResult
@@ -94,7 +95,16 @@ def run_campaign(bench: Bench, progress: Callable[[str], None] | None = None) ->
     known: dict[str, Estimate] = {}
     results = []
     for experiment in EXPERIMENTS:
-        result = experiment(bench, known)
+        try:
+            result = experiment(bench, known)
+        except Exception:
+            if interrupt.received() is None:
+                raise
+            result = None  # its run was cut short: the fit's failure is the signal's
+        signum = interrupt.received()
+        if signum is not None:  # keep what is finished, not the experiment cut short
+            raise interrupt.Interrupted(signum, (tuple(results), dict(known)))
+        assert result is not None
         known.update(result.estimates)
         results.append(result)
         if progress is not None:

@@ -50,6 +50,48 @@ class ParameterFileError(ValueError):
     """A parameter file cannot be read or holds an invalid value."""
 
 
+MASS_RANGE = (0.01, 1e4)
+"""Masses a gantry's bodies can have, kg."""
+LENGTH_RANGE = (0.05, 10.0)
+"""Rail spacings L_b a gantry can have, m."""
+INERTIA_RATIO = (0.01, 100.0)
+"""J over the bar inertia m L²/12 (eq. 21) a body can have: two orders of magnitude each way."""
+
+
+def _check_plausible(p: Any) -> None:
+    """Refuses parameter sets that pass the number checks but are no machine."""
+    for key in ("m_b", "m_h", "m_1", "m_2"):
+        _within(key, getattr(p, key), MASS_RANGE, "kg")
+    _within("L_b", p.L_b, LENGTH_RANGE, "m")
+    if p.L_h > p.L_b:
+        raise ValueError(f"parameter 'L_h' = {p.L_h!r} m: the payload must fit on the "
+                         f"cross-arm, L_h <= L_b = {p.L_b!r} m")
+    if abs(p.d) > p.L_b / 2.0:
+        raise ValueError(f"parameter 'd' = {p.d!r} m puts the payload off the cross-arm: "
+                         f"|d| <= L_b/2 = {p.L_b / 2.0!r} m")
+    for key, mass, length in (("J_b", p.m_b, p.L_b), ("J_h", p.m_h, p.L_h)):
+        bar = mass * length**2 / 12.0
+        low, high = INERTIA_RATIO[0] * bar, INERTIA_RATIO[1] * bar
+        if not low <= getattr(p, key) <= high:
+            raise ValueError(f"parameter '{key}' = {getattr(p, key)!r} kg m^2 is not a body's "
+                             f"inertia: it must be within {low:.3g} .. {high:.3g} kg m^2 "
+                             "(0.01 to 100 times m L^2/12, eq. 21)")
+    total = p.m_1 + p.m_2 + p.m_b + p.m_h
+    for y in (-p.L_b / 2.0, 0.0, p.L_b / 2.0):
+        m12 = (p.m_1 - p.m_2) * p.L_b / 2.0 - p.m_h * y
+        m22 = p.J_b + p.J_h + (p.m_1 + p.m_2) * p.L_b**2 / 4.0 + p.m_h * (p.d**2 + y * y)
+        # The (X, Θ) block's determinant over its diagonal: 1 - M12²/(M11 M22) > 0 with margin.
+        if 1.0 - m12 * m12 / (total * m22) < 1e-6:
+            raise ValueError(f"parameters give a mass matrix that is not positive definite at "
+                             f"Y = {y:.3g} m (check the masses, J_b, J_h and d)")
+
+
+def _within(key: str, value: float, bounds: tuple[float, float], unit: str) -> None:
+    if not bounds[0] <= value <= bounds[1]:
+        raise ValueError(f"parameter '{key}' = {value!r} {unit} is outside "
+                         f"{bounds[0]:g} .. {bounds[1]:g} {unit}")
+
+
 @dataclasses.dataclass(frozen=True)
 class GantryParameters:
     """Physical parameters of the dual-drive gantry (Table I symbols, SI units).
@@ -90,6 +132,7 @@ class GantryParameters:
         for key in _FIELDS:
             value = check_number(key, getattr(self, key), _FIELDS[key][2], "parameter ")
             object.__setattr__(self, key, value)
+        _check_plausible(self)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> GantryParameters:

@@ -10,6 +10,7 @@ from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
+from . import interrupt
 from .machine import resolve_seed
 from .runner import DEFAULT_CONTROL_RATE_HZ
 from .scenarios import Scenario
@@ -131,6 +132,8 @@ def compare(scenario: Scenario, controllers: Sequence[ControllerChoice] | None =
         if label in runs:
             raise ValueError(f"controller '{label}' is listed twice")
         runs[label] = run
+        if interrupt.received() is not None:
+            break  # the run stopped cleanly; start no other
     first = next(iter(runs))
     reductions = {name: reduction(runs[first].metrics, run.metrics)
                   for name, run in runs.items() if name != first}

@@ -25,6 +25,7 @@ from gantry_twin.controllers.kit import Meas, Ref
 from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.controllers.user import ControllerOutputError
 
+from . import interrupt
 from .build import ACTUATORS
 from .injection import Injection
 from .machine import GantryTwin
@@ -188,6 +189,7 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
     countdown = 1
     friction = twin.friction
     make_meas = Meas._make
+    signals = interrupt.RECEIVED  # read every tick: empty until SIGINT or SIGTERM
 
     def callback(model: mujoco.MjModel, d: mujoco.MjData) -> None:
         nonlocal countdown
@@ -218,6 +220,9 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
         try:
             if any(warnings.tolist()):  # a third of ndarray.any()'s cost per tick
                 raise Trip(_warning_fault(twin, warnings, k, dt))
+            if signals:
+                raise Trip(Fault(f"interrupted by {interrupt.signal_name(signals[0])}",
+                                 k * dt, "interrupted"))
             if check is not None:
                 check(k, row, meas, force)
         except Trip:

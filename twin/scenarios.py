@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import pathlib
 from typing import Any
 
 from gantry_twin.controllers import BallbarPath, Reference, ballbar, point_to_point
 from gantry_twin.models.validation import check_fields, check_number, read_toml
 
-__all__ = ["SCENARIOS", "STROKE_M", "Ballbar", "PointToPoint", "Scenario", "get_scenario",
-           "load_scenario"]
+__all__ = ["MAX_DURATION_S", "SCENARIOS", "STROKE_M", "Ballbar", "PointToPoint", "Scenario",
+           "get_scenario", "load_scenario"]
 
 STROKE_M = 0.2
 """Half stroke of X1, X2 and Y: positions stay within +-0.2 m (section 2.4)."""
@@ -20,12 +21,27 @@ A_MAX_M_S2 = 20.0
 """Acceleration limit of the machine's axes, m/s^2 (section 2.4)."""
 
 
+MAX_DURATION_S = 120.0
+"""Longest scenario run without ``--max-duration``, simulated s (1.2 million ticks at 10 kHz)."""
+_SLOWEST = {"v_max": 1e-4, "a_max": 1e-3}
+"""Smallest v_max (m/s) and a_max (m/s^2) a scenario may ask for (0.1 mm/s, 1 mm/s^2)."""
+_OVERRIDE_LIMITS = {"v_max": 100.0, "a_max": 1e4}
+"""Even with override_limits: beyond these no linear motor moves, m/s and m/s^2."""
+
+
 def _check_machine_limits(owner: PointToPoint | Ballbar, context: str) -> None:
     """v_max and a_max within the machine's limits unless ``override_limits`` says otherwise."""
     if not isinstance(owner.override_limits, bool):
         raise ValueError(f"{context}'override_limits' must be true or false, "
                          f"got {owner.override_limits!r}")
+    for key, low in _SLOWEST.items():
+        if getattr(owner, key) < low:
+            raise ValueError(f"{context}'{key}' = {getattr(owner, key)!r} is below {low:g}")
     if owner.override_limits:
+        for key, high in _OVERRIDE_LIMITS.items():
+            if getattr(owner, key) > high:
+                raise ValueError(f"{context}'{key}' = {getattr(owner, key)!r} is above "
+                                 f"{high:g}, even with override_limits")
         return
     for key, limit, unit in (("v_max", V_MAX_M_S, "m/s"), ("a_max", A_MAX_M_S2, "m/s^2")):
         if getattr(owner, key) > limit:
@@ -81,6 +97,12 @@ class PointToPoint:
                      non_negative=("jerk_time", "dwell"), context=context)
         _check_machine_limits(self, context)
 
+    def duration_bound(self) -> float:
+        """An upper bound of the reference's duration, s, computed without sampling it."""
+        distance = max(abs(self.end[0] - self.start[0]), abs(self.end[1] - self.start[1]))
+        return (0.01 + distance / self.v_max + self.v_max / self.a_max + 2.0 * self.jerk_time
+                + self.dwell)
+
     def reference(self, rate_hz: float) -> Reference:
         """Set-points of X1, X2, Y sampled at ``rate_hz``."""
         return point_to_point(self.start, self.end, v_max=self.v_max, a_max=self.a_max,
@@ -117,6 +139,8 @@ class Ballbar:
         context = f"scenario '{self.name}': "
         check_fields(self, positive=("radius", "v_max", "a_max", "settle_window"),
                      non_negative=("dwell",), context=context)
+        if self.radius < 1e-3:
+            raise ValueError(f"{context}'radius' = {self.radius!r} m is below 1 mm")
         _check_machine_limits(self, context)
         center = _check_point(context, "center", self.center, margin=self.radius)
         object.__setattr__(self, "center", center)
@@ -124,6 +148,10 @@ class Ballbar:
             BallbarPath(center, self.radius, self.v_max, self.laps).check_acceleration(self.a_max)
         except ValueError as error:
             raise ValueError(f"{context}{error}") from None
+
+    def duration_bound(self) -> float:
+        """An upper bound of the reference's duration, s: no lap slower than half the speed."""
+        return 0.01 + self.laps * 4.0 * math.pi * self.radius / self.v_max + self.dwell
 
     @property
     def path(self) -> BallbarPath:

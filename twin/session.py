@@ -13,7 +13,7 @@ from .injection import Injection
 from .machine import GantryTwin
 from .metrics import circle_metrics, compute_metrics
 from .runner import DEFAULT_CONTROL_RATE_HZ, Recording, simulate
-from .scenarios import Scenario
+from .scenarios import MAX_DURATION_S, Scenario
 from .supervision import DEFAULT_LIMITS, Limits, saturated_time
 
 __all__ = ["RunResult", "run_scenario"]
@@ -60,7 +60,8 @@ def run_scenario(scenario: Scenario, controller: str | Controller = "independent
                  control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
                  bandwidth: Bandwidth = DEFAULT_BANDWIDTH, realism: Realism = EXACT,
                  seed: int | None = None, limits: Limits | None = DEFAULT_LIMITS,
-                 injection: Injection | None = None) -> RunResult:
+                 injection: Injection | None = None,
+                 max_duration: float = MAX_DURATION_S) -> RunResult:
     """Runs ``scenario`` on the twin built from ``params``, supervised.
 
     Args:
@@ -75,12 +76,20 @@ def run_scenario(scenario: Scenario, controller: str | Controller = "independent
       realism: un-modelled phenomena of the machine. seed: its noise seed
         (drawn and recorded when None and realism is on).
       limits: supervision limits (None: unsupervised). injection: a fault to inject.
+      max_duration: longest scenario run, s; refused before anything is allocated.
     """
+    bound = scenario.duration_bound()
+    if not bound <= max_duration:
+        raise ValueError(f"scenario '{scenario.name}' lasts up to {bound:.4g} s, more than the "
+                         f"{max_duration:g} s allowed (--max-duration)")
     twin = GantryTwin(params, realism=realism, seed=seed)
     if isinstance(controller, str):
         controller = make_controller(controller, model_params or params,
                                      1.0 / control_rate_hz, twin.force_limits, bandwidth)
     reference = scenario.reference(control_rate_hz)
+    if injection is not None and injection.time > reference.time[-1]:
+        raise ValueError(f"--inject {injection.name}@{injection.time:g}: after the scenario's "
+                         f"end at {reference.time[-1]:.4g} s")
     recording = simulate(twin, controller, reference, control_rate_hz=control_rate_hz,
                          limits=limits, injection=injection)
     metrics = compute_metrics(recording, scenario.settle_window)

@@ -49,7 +49,8 @@ class Fault:
       name: the fault: desync_limit, following_error, force_saturation,
         nonfinite_setpoint, nonfinite_measurement, nonfinite_force,
         mujoco_warning, mujoco_error, controller_error (the controller raised) or
-        bad_controller_output (it returned something other than three finite floats).
+        bad_controller_output (it returned something other than three finite floats) or
+        interrupted (SIGINT or SIGTERM).
       axis: X1, X2, Y, X1-X2, or None when no axis is to blame.
       value, limit: the supervised quantity and its limit (SI units), when there is one.
     """

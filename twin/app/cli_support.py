@@ -22,6 +22,8 @@ __all__ = [
     "add_realism_options",
     "add_supervision_options",
     "believed_params",
+    "check_outputs",
+    "control_rate",
     "controller_list",
     "controller_name",
     "deliver_recording",
@@ -36,6 +38,7 @@ __all__ = [
     "sysid_rows",
     "with_progress",
     "write_json",
+    "write_partial_campaign",
     "write_rrd",
     "write_series_files",
 ]
@@ -56,6 +59,32 @@ def positive_float(text: str) -> float:
     if not (math.isfinite(value) and value > 0.0):
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
     return value
+
+
+PHYSICS_STEP_S = 1e-4
+"""The twin's physics timestep (models/gantry.xml): control periods are whole multiples."""
+
+
+def control_rate(text: str) -> float:
+    """argparse type of ``--control-rate``: 10 kHz divided by a whole number, >= 100 Hz."""
+    rate = positive_float(text)
+    steps = round(1.0 / (rate * PHYSICS_STEP_S)) if rate >= 100.0 else 0
+    if not (100.0 <= rate <= 1.0 / PHYSICS_STEP_S
+            and abs(steps * PHYSICS_STEP_S * rate - 1.0) < 1e-9):
+        raise argparse.ArgumentTypeError(
+            f"control rate {text!r} Hz: its period must be a whole number of 0.1 ms physics steps "
+            "(10000, 5000, 3333.33..., 2500, ... Hz, down to 100 Hz)")
+    return rate
+
+
+def seconds_up_to(limit: float) -> Any:
+    """argparse type of a positive time of at most ``limit`` s."""
+    def parse(text: str) -> float:
+        value = positive_float(text)
+        if value > limit:
+            raise argparse.ArgumentTypeError(f"{text!r} s is longer than {limit:g} s")
+        return value
+    return parse
 
 
 def seed_number(text: str) -> int:
@@ -81,6 +110,8 @@ def realism_options(args: argparse.Namespace) -> dict[str, Any]:
     """``{"realism", "seed"}`` from --realism/--seed; prints the seed a realism run uses."""
     from gantry_twin.twin.machine import resolve_seed
 
+    if args.realism is not None and not args.realism.strip():
+        raise InputError("--realism '': give paper, exact, a list of phenomena or a .toml file")
     realism = EXACT if args.realism is None else parse_realism(args.realism)
     seed = resolve_seed(realism, args.seed)
     if realism.active:
@@ -103,11 +134,11 @@ def add_supervision_options(parser: argparse.ArgumentParser) -> None:
                        default=limits.following_error[0],
                        help=f"following-error limit of every axis, m "
                             f"(default {limits.following_error[0]})")
-    group.add_argument("--following-time", type=positive_float, metavar="S",
+    group.add_argument("--following-time", type=seconds_up_to(10.0), metavar="S",
                        default=limits.following_time,
                        help=f"filter time of the following-error limit, s "
                             f"(default {limits.following_time})")
-    group.add_argument("--saturation-time", type=positive_float, metavar="S",
+    group.add_argument("--saturation-time", type=seconds_up_to(10.0), metavar="S",
                        default=limits.saturation_time,
                        help=f"longest time a motor may stay at its peak force, s "
                             f"(default {limits.saturation_time})")
@@ -236,11 +267,42 @@ def write_rrd(args: argparse.Namespace, runs: Sequence[Any], by_scenario: bool =
                                                 table=table))
 
 
+def check_outputs(args: argparse.Namespace) -> None:
+    """Refuses two outputs of one command on the same file (--json, --rrd, --series)."""
+    seen: dict[pathlib.Path, str] = {}
+    for option in ("json", "rrd", "series"):
+        value = getattr(args, option, None)
+        if value is None:
+            continue
+        if pathlib.Path(value).name.startswith("-"):
+            raise InputError(f"--{option} {value!r}: a file name starting with '-' could be "
+                             f"read as an option; write ./{value} if you mean it")
+        path = pathlib.Path(value).resolve()
+        if path in seen:
+            raise InputError(f"--{option} {value}: the same file as --{seen[path]}")
+        seen[path] = option
+
+
+def write_partial_campaign(args: argparse.Namespace, stop: Any) -> int:
+    """identify stopped by a signal: --json gets the experiments finished before it."""
+    results, known = stop.partial
+    if args.json is not None:
+        write_json(args.json, {
+            "interrupted": True, "fault": {"name": "interrupted", "reason": str(stop)},
+            "experiments": [result.name for result in results],
+            "estimates": {key: {"value": e.value, "std_error": e.std_error, "source": e.source}
+                          for key, e in known.items()}})
+    print(f"kept the {len(results)} experiments finished before the signal")
+    return 0
+
+
 def report_faults(runs: Sequence[Any]) -> int:
     """Prints one line per faulted run; the exit code."""
     code = 0
     for run in runs:
         fault = run.recording.fault
+        if fault is not None and fault.name == "interrupted":
+            continue  # main() says it once, with the signal's exit code
         if fault is not None:
             axis = f" on {fault.axis}" if fault.axis else ""
             print(f"gantry-twin: {run.controller.name} tripped {fault.name}{axis} at "

@@ -8,6 +8,7 @@ from typing import Any
 
 from gantry_twin.controllers import CONTROLLERS, DEFAULT_BANDWIDTH, Bandwidth
 from gantry_twin.models import TABLE_I, GantryParameters
+from gantry_twin.twin import interrupt
 from gantry_twin.twin.compare import reduction
 from gantry_twin.twin.scenarios import SCENARIOS
 from gantry_twin.twin.session import RunResult, run_scenario
@@ -75,6 +76,8 @@ def run_experiments(params: GantryParameters = TABLE_I,
                                                   bandwidth=bandwidth, **machine)
             if progress is not None:
                 progress(f"{name} {controller}")
+            if interrupt.received() is not None:
+                return runs
     return runs
 
 

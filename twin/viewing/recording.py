@@ -312,7 +312,9 @@ def spawn_viewer(path: str | pathlib.Path) -> subprocess.Popen[bytes]:
               or shutil.which("rerun"))
     if viewer is None:
         raise RuntimeError("the rerun viewer is not installed next to this Python")
-    return _launch([viewer, str(path)], env=viewer_environment(), start_new_session=True,
+    # Absolute, so no file name (--rrd=--serve-grpc) can reach the viewer as an option.
+    return _launch([viewer, str(pathlib.Path(path).resolve())], env=viewer_environment(),
+                   start_new_session=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 

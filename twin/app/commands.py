@@ -1,0 +1,262 @@
+"""What each ``gantry-twin`` sub-command does; ``cli`` parses the options and calls them."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import pathlib
+import re
+from typing import Any
+
+from gantry_twin.controllers import CONTROLLERS
+from gantry_twin.models import TABLE_I
+from gantry_twin.twin import interrupt
+from gantry_twin.twin.scenarios import SCENARIOS, get_scenario
+
+from . import tables
+from .cli_support import (
+    InputError,
+    believed_params,
+    check_outputs,
+    deliver_recording,
+    experiments_with_progress,
+    identify_with_progress,
+    machine_params,
+    realism_options,
+    report_faults,
+    supervision_options,
+    sysid_rows,
+    write_json,
+    write_partial_campaign,
+    write_rrd,
+    write_series_files,
+)
+
+__all__ = [
+    "cmd_bench",
+    "cmd_compare",
+    "cmd_demo",
+    "cmd_gains",
+    "cmd_identify",
+    "cmd_model",
+    "cmd_paper",
+    "cmd_report",
+    "cmd_run",
+    "cmd_scenarios",
+    "cmd_validate",
+    "cmd_verify",
+]
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    for name, scenario in SCENARIOS.items():
+        print(f"{name:<14} {scenario.description}")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from gantry_twin.twin.session import run_scenario
+
+    check_outputs(args)
+    scenario = get_scenario(args.scenario)
+    result = run_scenario(scenario, args.controller, params=machine_params(args.params),
+                          model_params=believed_params(args), control_rate_hz=args.control_rate,
+                          max_duration=args.max_duration, **realism_options(args),
+                          **supervision_options(args))
+    print(f"scenario {result.scenario.name}, controller {result.controller.name}")
+    tables.print_gains(result.controller)
+    tables.print_table([(key, tables.format_value(value))
+                        for key, value in result.metrics.items()])
+    if args.json is not None:
+        write_json(args.json, result.as_json())
+    if args.series is not None:
+        write_series_files([(args.series, result)])
+    write_rrd(args, [result])
+    return report_faults([result])
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from gantry_twin.twin.compare import compare
+
+    check_outputs(args)
+    scenario = get_scenario(args.scenario)
+    comparison = compare(scenario, args.controllers, params=machine_params(args.params),
+                         model_params=believed_params(args), baseline=args.baseline,
+                         control_rate_hz=args.control_rate, max_duration=args.max_duration,
+                         **realism_options(args), **supervision_options(args))
+    print(f"scenario {comparison.scenario.name}: {comparison.scenario.description}")
+    runs = list(comparison.runs.values())
+    for run in runs:
+        tables.print_gains(run.controller)
+    tables.print_comparison(comparison)
+    if args.json is not None:
+        write_json(args.json, comparison.as_json())
+    if args.series is not None:
+        folder = pathlib.Path(args.series)
+        write_series_files([(folder / f"{_file_name(name)}{args.series_format}", run)
+                            for name, run in comparison.runs.items()])
+    write_rrd(args, runs)
+    return report_faults(runs)
+
+
+def _file_name(controller: str) -> str:
+    """A controller's name as a file name (a user's FILE.py:NAME has path characters)."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", controller).strip("._") or "controller"
+
+
+def cmd_paper(args: argparse.Namespace) -> int:
+    from .paper import claims_table
+
+    check_outputs(args)
+    params, model = machine_params(args.params), believed_params(args)
+    machine = realism_options(args)
+    runs = experiments_with_progress(params, model)
+    rows = claims_table(runs)
+    tables.print_claims(rows)
+    payload: dict[str, Any] = {"claims": rows}
+    print("\nevery registered controller against independent (reduction):")
+    tables.print_claim_reductions(rows)
+    faulted = [run for by_controller in runs.values() for run in by_controller.values()]
+    if machine["realism"].active:
+        real = experiments_with_progress(params, model, **machine)
+        payload["claims_realism"] = claims_table(real)
+        payload["realism"], payload["seed"] = machine["realism"].as_dict(), machine["seed"]
+        print(f"\nunder realism ({', '.join(machine['realism'].active)}):")
+        tables.print_claims(payload["claims_realism"])
+        print("\nthe paper, the exact twin and the twin with realism (reduction, decoupled "
+              "against independent):")
+        tables.print_claim_columns(rows, payload["claims_realism"])
+        faulted += [run for by_controller in real.values() for run in by_controller.values()]
+    if args.json is not None:
+        write_json(args.json, payload)
+    return report_faults(faulted)
+
+
+def cmd_gains(args: argparse.Namespace) -> int:
+    from gantry_twin.controllers import make_controller
+
+    params = machine_params(args.params)
+    dt = 1.0 / args.control_rate
+    for name in CONTROLLERS:
+        print(f"{name}: {CONTROLLERS[name][1]}")
+        tables.print_gains(make_controller(name, params, dt, (math.inf,) * 3))
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from gantry_twin.identification import comparison
+
+    from .paper import claims_table
+
+    check_outputs(args)
+    print("gantry-twin demo: the paper's three experiments on the Table I twin, "
+          "decoupling against independent-axis control")
+    runs = experiments_with_progress(TABLE_I)
+    tables.print_claims(claims_table(runs))
+    print("\nthe paper's identification campaign on the same twin:")
+    campaign = identify_with_progress(TABLE_I)
+    identified = comparison(campaign, TABLE_I)
+    tables.print_identification(identified)
+    write_rrd(args, [run for by_controller in runs.values() for run in by_controller.values()],
+              by_scenario=True, campaign=campaign, identified=identified)
+    return report_faults([run for by_controller in runs.values() for run in by_controller.values()])
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    from gantry_twin.identification import comparison
+    from gantry_twin.models import save_parameters
+
+    check_outputs(args)
+    params = machine_params(args.params)
+    try:
+        campaign = identify_with_progress(params, **realism_options(args))
+    except interrupt.Interrupted as stop:
+        return write_partial_campaign(args, stop)
+    result = comparison(campaign, params)
+    tables.print_identification(result)
+    if args.sysid:
+        result["sysid"] = sysid_rows(params, campaign)
+        tables.print_sysid(result["sysid"])
+    if args.json is not None:
+        write_json(args.json, result)
+    write_rrd(args, [], campaign=campaign, identified=result)
+    if args.save_params is not None:
+        try:
+            save_parameters(campaign.identified, args.save_params)
+        except OSError as error:
+            raise InputError(f"cannot write {args.save_params}: {error.strerror}") from None
+        print(f"wrote {args.save_params}")
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from gantry_twin.identification.validation import validate_model
+
+    check_outputs(args)
+    machine = machine_params(args.params)
+    model = believed_params(args) or identify_with_progress(machine).identified
+    result = validate_model(machine, model)
+    print("simplified model (eqs. 11-17, identified parameters) against the twin, "
+          "p2p-diagonal (Fig. 3)")
+    tables.print_validation(result)
+    if args.json is not None:
+        write_json(args.json, {name: {k: v for k, v in entry.items() if k != "series"}
+                                for name, entry in result.items()})
+    from gantry_twin.twin.viewing import write_validation
+
+    deliver_recording(args, lambda path: write_validation(path, result))
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from gantry_twin.identification import comparison
+    from gantry_twin.identification.validation import validate_model
+
+    from .paper import claims_table
+    from .report import write_report
+
+    params = machine_params(args.params)
+    runs = experiments_with_progress(params)
+    campaign = identify_with_progress(params)
+    identified = comparison(campaign, params)
+    validation = validate_model(params, campaign.identified, controllers=("independent",))
+    try:
+        files = write_report(pathlib.Path(args.out), runs, claims_table(runs), validation,
+                             identified)
+    except OSError as error:
+        raise InputError(f"cannot write {args.out}: {error.strerror}") from None
+    for path in files:
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_model(args: argparse.Namespace) -> int:
+    from gantry_twin.twin.build import write_xml
+
+    try:
+        write_xml(machine_params(args.params), args.xml)
+    except OSError as error:
+        raise InputError(f"cannot write {args.xml}: {error.strerror}") from None
+    print(f"wrote {args.xml}; view it with: python -m mujoco.viewer --mjcf {args.xml}")
+    return 0
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    from gantry_twin.twin.fidelity import fidelity_report
+
+    result = fidelity_report(machine_params(args.params))
+    tables.print_fidelity(result)
+    if args.json is not None:
+        write_json(args.json, result)
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import run_bench
+
+    result = run_bench(repeats=args.repeats, control_rate_hz=args.control_rate,
+                       controller=args.controller)
+    tables.print_bench(result)
+    if args.json is not None:
+        write_json(args.json, result)
+    return 0
