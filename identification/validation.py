@@ -33,7 +33,8 @@ def _compare(recording: Recording, model: SimplifiedRun) -> dict[str, Any]:
         "nrms_difference": {k: rms(simplified[k] - twin[k]) / rms(twin[k]) for k in SIGNALS},
         "peak_twin_m": {k: float(np.max(np.abs(twin[k]))) for k in SIGNALS},
         "peak_model_m": {k: float(np.max(np.abs(simplified[k]))) for k in SIGNALS},
-        "series": {"time": recording.time, "twin": twin, "model": simplified},
+        "series": {"time": recording.time, "twin": twin, "model": simplified,
+                   "reference": recording.reference.position[: recording.ticks]},
     }
 
 
@@ -47,7 +48,7 @@ def validate_model(machine: GantryParameters, model: GantryParameters,
     Returns:
       Per controller: ``nrms_difference`` (RMS of model minus twin over RMS of
       the twin, per signal), ``peak_twin_m``, ``peak_model_m`` and ``series``
-      (time and both error signals, for overlays).
+      (time, both error signals in m, and the set-points X1, X2, Y in m, for overlays).
     """
     reference = get_scenario(scenario).reference(rate_hz)
     out = {}

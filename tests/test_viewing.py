@@ -10,6 +10,7 @@ import subprocess
 import sys
 from collections.abc import Sequence
 
+import numpy as np
 import pytest
 
 from gantry_twin.controllers import IndependentAxis
@@ -166,3 +167,30 @@ def test_spawn_opens_the_viewer_with_analytics_off(tmp_path: pathlib.Path,
                             env=kwargs["env"], check=True).stdout
     assert '"analytics_enabled": false' in config
     assert kwargs["env"]["XDG_CONFIG_HOME"].startswith(str(tmp_path))
+
+
+def test_fig3_plots_the_runs_errors_in_micrometres() -> None:
+    """The plotted data, read back from the figure, are the runs' errors x 1e6 (µm)."""
+    import matplotlib.pyplot as plt
+
+    from gantry_twin.identification.validation import validate_model
+    from gantry_twin.twin.app.report import model_vs_twin_figure
+
+    validation = validate_model(TABLE_I, TABLE_I)
+    figure = model_vs_twin_figure(validation)
+    axes = figure.axes
+    assert len(axes) == 12  # panels (a)-(f) for independent and independent-pid
+    for column, name in enumerate(validation):
+        series = validation[name]["series"]
+        panel = {ax.get_ylabel()[:3]: ax for ax in axes[column::2]}
+        twin, model = panel["(c)"].lines
+        np.testing.assert_allclose(twin.get_ydata(), series["twin"]["X1"] * 1e6)
+        np.testing.assert_allclose(model.get_ydata(), series["model"]["X1"] * 1e6)
+        sync = panel["(b)"].lines[0].get_ydata()
+        np.testing.assert_allclose(sync, series["twin"]["sync"] * 1e6)
+        assert "µm" in panel["(c)"].get_ylabel() and "mm" in panel["(a)"].get_ylabel()
+        np.testing.assert_allclose(panel["(a)"].lines[0].get_ydata(),
+                                   series["reference"][:, 0] * 1e3)
+    # micrometres: the independent loops' X1 error peaks at tens of µm, not 1e-5
+    assert 10.0 < np.max(np.abs(axes[4].lines[0].get_ydata())) < 1000.0
+    plt.close(figure)

@@ -219,7 +219,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     runs = experiments_with_progress(params)
     campaign = identify_with_progress(params)
     identified = comparison(campaign, params)
-    validation = validate_model(params, campaign.identified, controllers=("independent",))
+    validation = validate_model(params, campaign.identified)
     try:
         files = write_report(pathlib.Path(args.out), runs, claims_table(runs), validation,
                              identified)

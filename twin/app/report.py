@@ -19,7 +19,7 @@ from gantry_twin.twin.metrics import tool_point
 from gantry_twin.twin.session import RunResult
 from gantry_twin.twin.viewing.palette import controller_color
 
-__all__ = ["write_report"]
+__all__ = ["model_vs_twin_figure", "write_report"]
 
 
 
@@ -51,6 +51,46 @@ def _errors_figure(path: pathlib.Path, title: str,
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+_FIG3_PANELS = (("a", "X1, X2 set-points", "mm"), ("b", "synchronisation error X1 - X2", "µm"),
+                ("c", "X1 error", "µm"), ("d", "X2 error", "µm"), ("e", "Y set-point", "mm"),
+                ("f", "Y error", "µm"))
+_FIG3_SIGNAL = {"b": "sync", "c": "X1", "d": "X2", "f": "Y"}
+
+
+def model_vs_twin_figure(validation: dict[str, Any]) -> Any:
+    """Fig. 3's panels (a)-(f) per controller: set-points, and twin against the simplified model.
+
+    ``validation`` is ``identification.validation.validate_model``'s result (errors in m);
+    the panels plot errors in µm and set-points in mm.
+    """
+    names = list(validation)
+    fig, axes = plt.subplots(len(_FIG3_PANELS), len(names), figsize=(6 * len(names), 13),
+                             sharex=True, squeeze=False)
+    for column, name in enumerate(names):
+        series = validation[name]["series"]
+        time, reference = series["time"], series["reference"]
+        for row, (letter, label, unit) in enumerate(_FIG3_PANELS):
+            ax = axes[row, column]
+            if letter == "a":
+                ax.plot(time, reference[:, 0] * 1e3, color="k", lw=0.9, label="X1 = X2")
+            elif letter == "e":
+                ax.plot(time, reference[:, 2] * 1e3, color="k", lw=0.9, label="Y")
+            else:
+                key = _FIG3_SIGNAL[letter]
+                for source in ("twin", "model"):
+                    ax.plot(time, series[source][key] * 1e6, lw=0.9, label=source,
+                            color=controller_color(source))
+            ax.set_ylabel(f"({letter}) {label} ({unit})", fontsize=8)
+            ax.grid(alpha=0.3)
+        axes[0, column].set_title(f"{name}: twin against the simplified model (eqs. 11-17)",
+                                  fontsize=9)
+        axes[1, column].legend(loc="upper right", fontsize=8)
+        axes[-1, column].set_xlabel("time (s)")
+    fig.suptitle("Fig. 3: p2p-diagonal, -0.2 to 0.2 m on X1, X2 and Y, 2 m/s, 20 m/s²")
+    fig.tight_layout()
+    return fig
 
 
 def _run_series(run: RunResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -102,10 +142,9 @@ def write_report(out: pathlib.Path, runs: dict[str, dict[str, RunResult]],
                  identified: dict[str, Any]) -> list[pathlib.Path]:
     """Writes fig3/fig5/fig6/fig7 PNGs and index.html into ``out``; returns the files."""
     out.mkdir(parents=True, exist_ok=True)
-    v = validation["independent"]["series"]
-    _errors_figure(out / "fig3_model_vs_twin.png",
-                   "Fig. 3: simplified model against the twin, independent control, diagonal",
-                   {"twin": (v["time"], v["twin"]), "model": (v["time"], v["model"])})
+    figure = model_vs_twin_figure(validation)
+    figure.savefig(out / "fig3_model_vs_twin.png", dpi=110)
+    plt.close(figure)
     for number, scenario in (("5", "p2p-sync"), ("6", "p2p-diagonal")):
         pair = runs[scenario]
         _errors_figure(out / f"fig{number}_{scenario}.png",
