@@ -1,6 +1,6 @@
 """Closed-form results of the paper's lumped model, for tests and controllers.
 
-Conventions and corrected signs are those of ``shared/notes/gantry-model.md``:
+Conventions and corrected signs are those of ``docs/conventions.md``:
 coordinates q = (X, Θ, Y), generalised forces Q = (F1 + F2, (F1 - F2) L_b/2, F_y).
 Pure numpy: nothing here imports MuJoCo.
 """

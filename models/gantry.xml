@@ -5,7 +5,7 @@
   "Model-based decoupling control method for dual-drive gantry stages";
   every physical value is Table I's and is overwritten by the parameter set
   that gantry_twin.twin.build applies (models/table1.toml holds the same values).
-  Conventions (../shared/notes/gantry-model.md): world x along the X rails,
+  Conventions (docs/conventions.md): world x along the X rails,
   world y along the cross-arm, yaw positive counter-clockwise about +z;
   carriage 1 on the rail at y = -L_b/2, carriage 2 at y = +L_b/2, payload
   centre of mass at (-d, Y) in the cross-arm frame.
