@@ -151,14 +151,24 @@ def test_report_writes_the_figures_and_the_index(tmp_path: pathlib.Path) -> None
 
 
 def test_spawn_opens_the_viewer_with_analytics_off(tmp_path: pathlib.Path,
-                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+                                                    monkeypatch: pytest.MonkeyPatch,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
     from gantry_twin.twin.viewing import recording
 
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     launched = []
-    monkeypatch.setattr(recording, "_launch",
-                        lambda command, **kwargs: launched.append((command, kwargs)))
+
+    class Running:
+        def wait(self, timeout: float) -> int:
+            raise subprocess.TimeoutExpired("rerun", timeout)
+
+    def launch(command: list[str], **kwargs: object) -> Running:
+        launched.append((command, kwargs))
+        return Running()
+
+    monkeypatch.setattr(recording, "_launch", launch)
     assert main(["run", "p2p-sync", "--spawn"]) == 0
+    assert "opened" in capsys.readouterr().out
     (command, kwargs), = launched
     assert command[0] == RERUN and pathlib.Path(command[1]).is_file()
     _verify(pathlib.Path(command[1]))
@@ -194,3 +204,28 @@ def test_fig3_plots_the_runs_errors_in_micrometres() -> None:
     # micrometres: the independent loops' X1 error peaks at tens of µm, not 1e-5
     assert 10.0 < np.max(np.abs(axes[4].lines[0].get_ydata())) < 1000.0
     plt.close(figure)
+
+
+def test_spawn_says_so_when_the_viewer_exits_at_once(tmp_path: pathlib.Path,
+                                                     monkeypatch: pytest.MonkeyPatch,
+                                                     capsys: pytest.CaptureFixture[str]) -> None:
+    from gantry_twin.twin.viewing import recording
+
+    class Exited:
+        def wait(self, timeout: float) -> int:
+            return 1
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setattr(recording, "_launch", lambda command, **kwargs: Exited())
+    assert main(["run", "p2p-sync", "--spawn", "--rrd", str(tmp_path / "r.rrd")]) == 0
+    captured = capsys.readouterr()
+    assert "opened" not in captured.out and "exited at once" in captured.err
+    assert (tmp_path / "r.rrd").is_file()
+
+
+def test_progress_is_a_few_plain_lines_into_a_pipe(capfd: pytest.CaptureFixture[str]) -> None:
+    from gantry_twin.twin.app.cli_support import with_progress
+
+    with_progress(9, "experiments", "run", lambda done: [done(f"run {i}") for i in range(9)])
+    err = capfd.readouterr().err
+    assert "\r" not in err and 1 <= err.count("\n") <= 4 and "9/9 runs done" in err

@@ -98,7 +98,10 @@ def _command(sub: Any, name: str, help_text: str, func: Any, *, machine: bool = 
 
 
 def _parser() -> _Parser:
-    parser = _Parser(prog="gantry-twin", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="gantry-twin",
+                     description="gantry-twin: a digital twin of a dual-drive gantry stage "
+                                 "(exit codes: 0 done, 2 bad input, 3 a run faulted, "
+                                 "130/143 interrupted)")
     version = importlib.metadata.version("gantry-twin")
     parser.add_argument("--version", action="version", version=f"gantry-twin {version}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -139,7 +142,8 @@ def _parser() -> _Parser:
                           help="write the identified parameter set")
     _add_viewer(identify)
     identify.add_argument("--sysid", action="store_true",
-                          help="also fit the MJCF with mujoco.sysid and report it beside")
+                          help="also fit the MJCF with mujoco.sysid and report it beside "
+                               "(takes about six minutes on 2 cores)")
 
     validate = _command(sub, "validate", "the simplified model against the twin (Fig. 3)",
                         commands.cmd_validate, model=True, json_help="write the comparison as JSON")

@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import pathlib
+import subprocess
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -249,8 +250,14 @@ def deliver_recording(args: argparse.Namespace, write: Any) -> None:
     except (OSError, RuntimeError) as error:
         raise InputError(f"cannot write {path}: {error}") from None
     if spawn:
-        viewing.spawn_viewer(path)
-        print(f"opened {path} in the Rerun viewer (its analytics off)")
+        viewer = viewing.spawn_viewer(path)
+        try:
+            code = viewer.wait(timeout=VIEWER_GRACE_S)
+        except subprocess.TimeoutExpired:
+            print(f"opened {path} in the Rerun viewer (its analytics off)")
+        else:
+            print(f"wrote {path}, but the Rerun viewer exited at once (code {code}): is there "
+                  f"a display? Open it later with: rerun {path}", file=sys.stderr)
     else:
         print(f"wrote {path}; open it with: rerun {path}")
 
@@ -316,9 +323,28 @@ def believed_params(args: argparse.Namespace) -> GantryParameters | None:
     return None if args.model_params is None else load_parameters(args.model_params)
 
 
+VIEWER_GRACE_S = 2.0
+"""How long the viewer must keep running after --spawn to count as started, s."""
+
+
 def with_progress(total: int, description: str, unit: str, work: Any) -> Any:
-    """Runs ``work(progress)`` under a progress bar on stderr; ``progress(name)`` ticks it."""
+    """Runs ``work(progress)`` under a progress bar on stderr; ``progress(name)`` ticks it.
+
+    On a terminal, a tqdm bar; into a file or a pipe, a plain line at each quarter.
+    """
     from tqdm import tqdm
+
+    if not sys.stderr.isatty():
+        count = [0]
+        marks = {max(1, round(total * q / 4)) for q in (1, 2, 3, 4)}
+
+        def line(name: str) -> None:
+            count[0] += 1
+            if count[0] in marks:
+                print(f"{description}: {count[0]}/{total} {unit}s done ({name})",
+                      file=sys.stderr)
+
+        return work(line)
 
     with tqdm(total=total, desc=description, unit=unit, file=sys.stderr, leave=True) as bar:
         def done(name: str) -> None:
