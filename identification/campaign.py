@@ -33,7 +33,7 @@ EXPERIMENTS: tuple[Callable[[Bench, exp.Known], ExperimentResult], ...] = (
 """The seven experiments in the order they run."""
 
 EQ21 = "eq. (21) from 4, 7, 2"
-SPLIT = "equal split of the sum"
+SPLIT = "half the sum"
 GEOMETRY = "geometry (given)"
 
 
@@ -124,8 +124,8 @@ def _true_sums(p: GantryParameters) -> dict[str, float]:
             "J_theta": p.J_b + p.J_h + (p.m_1 + p.m_2) * p.L_b**2 / 4 + p.m_h * p.d**2}
 
 
-SUM_LABELS = {"k_b": "k_b1 + k_b2", "c_b": "c_b1 + c_b2", "M": "m_1 + m_2 + m_b + m_h",
-              "m_1-m_2": "m_1 - m_2", "J_theta": "J_b + J_h + (m_1 + m_2) L_b²/4 + m_h d²"}
+SUM_LABELS = {"k_b": "k_b1 + k_b2", "c_b": "c_b1 + c_b2", "M": "M (total mass)",
+              "m_1-m_2": "m_1 - m_2", "J_theta": "J_Θ (eq. 20)"}
 """What the experiments measure directly, beside the Table I symbols."""
 
 

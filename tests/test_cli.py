@@ -52,7 +52,7 @@ def test_run_writes_the_json_schema(tmp_path: pathlib.Path, capsys: pytest.Captu
     assert payload["params"] == params.as_dict()
     for key in REQUIRED_METRICS:
         assert payload["metrics"][key] > 0.0
-    assert "peak_tracking_error_m" in capsys.readouterr().out
+    assert "peak tracking error (µm)" in capsys.readouterr().out  # engineering units
 
 
 @pytest.mark.parametrize(

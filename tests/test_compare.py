@@ -67,7 +67,7 @@ def test_paper_command_writes_the_table(tmp_path: pathlib.Path,
     assert main(["paper", "--json", str(out)]) == 0
     rows = json.loads(out.read_text())["claims"]
     assert len(rows) == len(CLAIMS)
-    assert "vs independent-pid" in capsys.readouterr().out
+    assert "reduction against independent" in capsys.readouterr().out
 
 
 def test_model_mismatch_is_felt_by_the_decoupled_controller() -> None:

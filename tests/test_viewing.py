@@ -113,7 +113,7 @@ def test_demo_prints_both_tables_and_records_every_view(
     monkeypatch.chdir(tmp_path)
     assert main(["demo"]) == 0
     out = capsys.readouterr().out
-    assert "ballbar maximum radius error" in out and "more than 50 % lower" in out
+    assert "ballbar maximum radius error" in out and ">50 % less" in out
     assert "identified" in out and "eq. (21)" in out and "rerun demo.rrd" in out
     path = tmp_path / "demo.rrd"
     _verify(path)

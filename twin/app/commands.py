@@ -6,6 +6,7 @@ import argparse
 import math
 import pathlib
 import re
+import textwrap
 from typing import Any
 
 from gantry_twin.controllers import CONTROLLERS
@@ -50,7 +51,8 @@ __all__ = [
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
     for name, scenario in SCENARIOS.items():
-        print(f"{name:<14} {scenario.description}")
+        print(textwrap.fill(scenario.description, width=98, initial_indent=f"{name:<14} ",
+                            subsequent_indent=" " * 15))
     return 0
 
 
@@ -65,8 +67,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                           **supervision_options(args))
     print(f"scenario {result.scenario.name}, controller {result.controller.name}")
     tables.print_gains(result.controller)
-    tables.print_table([(key, tables.format_value(value))
-                        for key, value in result.metrics.items()])
+    tables.print_metrics(result.metrics)
     if args.json is not None:
         write_json(args.json, result.as_json())
     if args.series is not None:
@@ -84,7 +85,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
                          model_params=believed_params(args), baseline=args.baseline,
                          control_rate_hz=args.control_rate, max_duration=args.max_duration,
                          **realism_options(args), **supervision_options(args))
-    print(f"scenario {comparison.scenario.name}: {comparison.scenario.description}")
+    print(textwrap.fill(f"scenario {comparison.scenario.name}: "
+                        f"{comparison.scenario.description}", width=98,
+                        subsequent_indent="  "))
     runs = list(comparison.runs.values())
     for run in runs:
         tables.print_gains(run.controller)
@@ -138,7 +141,8 @@ def cmd_gains(args: argparse.Namespace) -> int:
     params = machine_params(args.params)
     dt = 1.0 / args.control_rate
     for name in CONTROLLERS:
-        print(f"{name}: {CONTROLLERS[name][1]}")
+        print(textwrap.fill(f"{name}: {CONTROLLERS[name][1]}", width=98,
+                            subsequent_indent="  "))
         tables.print_gains(make_controller(name, params, dt, (math.inf,) * 3))
     return 0
 
@@ -149,8 +153,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from .paper import claims_table
 
     check_outputs(args)
-    print("gantry-twin demo: the paper's three experiments on the Table I twin, "
-          "decoupling against independent-axis control")
+    print("gantry-twin demo: the paper's three experiments on the Table I twin,\n"
+          "every registered controller against independent-axis control")
     runs = experiments_with_progress(TABLE_I)
     tables.print_claims(claims_table(runs))
     print("\nthe paper's identification campaign on the same twin:")

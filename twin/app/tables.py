@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from typing import Any
 
 from gantry_twin.controllers import Controller
 
 __all__ = [
+    "format_metric",
     "format_value",
     "identification_markdown",
+    "metric_label",
+    "metric_unit",
     "print_bench",
     "print_claim_reductions",
     "print_claims",
@@ -17,6 +21,7 @@ __all__ = [
     "print_fidelity",
     "print_gains",
     "print_identification",
+    "print_metrics",
     "print_sysid",
     "print_table",
     "print_validation",
@@ -45,6 +50,37 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
+_UNITS = (("_m", "µm", 1e6), ("_s", "ms", 1e3), ("_rad", "µrad", 1e6), ("_N", "N", 1.0))
+"""Metric key suffix (SI) -> engineering unit and scale, as the paper reports them."""
+
+
+def metric_unit(key: str) -> tuple[str, str, float]:
+    """(name, unit, scale) of a metric key: ``peak_sync_error_m`` -> (peak sync error, µm, 1e6)."""
+    for suffix, unit, scale in _UNITS:
+        if key.endswith(suffix):
+            return key[: -len(suffix)].replace("_", " "), unit, scale
+    return key.replace("_", " "), "", 1.0
+
+
+def format_metric(key: str, value: Any, digits: int = 4) -> str:
+    """A metric's value in its engineering unit (``digits`` significant), without the unit."""
+    if isinstance(value, float) and not isinstance(value, bool):
+        return f"{value * metric_unit(key)[2]:.{digits}g}"
+    return format_value(value)
+
+
+def metric_label(key: str) -> str:
+    """``peak sync error (µm)``."""
+    name, unit, _ = metric_unit(key)
+    return f"{name} ({unit})" if unit else name
+
+
+def print_metrics(metrics: dict[str, Any]) -> None:
+    """One run's metrics, in engineering units."""
+    print_table([(metric_label(key), format_metric(key, value))
+                 for key, value in metrics.items() if value is not None or key != "settle_note"])
+
+
 def _percent(value: float | None) -> str:
     return "n/a" if value is None else f"{100.0 * value:+.1f} %"
 
@@ -60,46 +96,58 @@ def print_gains(controller: Controller) -> None:
                  else "N/m, N/(m s), N s/m")
         print(f"  {controller.name} {axis} loop: kp {gains.kp:.4g}, ki {gains.ki:.4g}, "
               f"kd {gains.kd:.4g} ({units})")
-    print(f"  rule: {controller.design}")
+    print(textwrap.fill(f"rule: {controller.design}", width=98, initial_indent="  ",
+                        subsequent_indent="        "))
 
 
 def print_comparison(comparison: Any) -> None:
     """Each metric for every controller, and each one's reduction 1 - it/baseline."""
     names = list(comparison.runs)
     base = comparison.baseline_name
-    rows = []
-    for key, value in comparison.baseline.metrics.items():
-        if key not in comparison.reductions[names[-1]]:
-            continue
-        cells = [format_value(value)]
-        for name in names[1:]:
-            cells.append(f"{format_value(comparison.runs[name].metrics.get(key))} "
-                         f"({_percent(comparison.reductions[name][key])})")
-        rows.append((key, *cells))
-    print_table(rows, header=("metric", f"{base} (baseline)",
-                              *(f"{name} (reduction)" for name in names[1:])))
+    keys = [key for key in comparison.baseline.metrics if key in comparison.reductions[names[-1]]]
+    # Three controllers a table at most keeps the lines within 100 columns.
+    for first in range(1, max(len(names), 2), 2):
+        group = names[first:first + 2]
+        rows = [(metric_label(key), format_metric(key, comparison.baseline.metrics[key]),
+                 *(f"{format_metric(key, comparison.runs[n].metrics.get(key))} "
+                   f"({_percent(comparison.reductions[n][key])})" for n in group))
+                for key in keys]
+        print_table(rows, header=("metric", base, *group))
 
 
 def print_claims(rows: Sequence[dict[str, Any]]) -> None:
     """The paper's claims against the twin's figures."""
     table = []
     for row in rows:
-        values = row["values"]
+        values, key = row["values"], row["metric"]
         holds = {True: "yes", False: "no", None: "n/a"}[row["holds"]]
-        table.append((row["claim"], row["paper"], format_value(values["independent"]),
-                      format_value(values["decoupled"]),
-                      _percent(row["reduction_vs_independent"]),
-                      _percent(row["reduction_vs_independent_pid"]), holds))
-    print_table(table, header=("claim (metric in SI units)", "paper", "independent",
-                               "decoupled", "vs independent", "vs independent-pid", "holds"))
+        unit = metric_unit(key)[1]
+        table.append((row["claim"], _short_claim(row["paper"]),
+                      format_metric(key, values["independent"], 3) + f" {unit}",
+                      format_metric(key, values["decoupled"], 3) + f" {unit}",
+                      _percent(row["reduction_vs_independent"]), holds))
+    print_table(table, header=("claim", "paper", "independent", "decoupled", "reduction",
+                               "holds"))
+
+
+def _short_claim(words: str) -> str:
+    """The paper's words in a narrow column: 'more than 50 % lower' -> '>50 % less'."""
+    short = words.replace("more than ", ">").replace("about ", "~")
+    if short in ("lower", "improved"):
+        return short
+    return short.replace(" lower", " less").replace(" shorter", " less")
 
 
 def print_claim_reductions(rows: Sequence[dict[str, Any]]) -> None:
-    """Every built-in's reduction against ``independent`` on each claim's metric."""
-    names = [name for name in rows[0]["reductions"]]
-    table = [(row["claim"], *(_percent(row["reductions"][name]) for name in names))
-             for row in rows]
-    print_table(table, header=("claim (reduction against independent)", *names))
+    """Every built-in's reduction against ``independent`` on each claim's metric.
+
+    Three controllers a table, so the lines stay within 100 columns.
+    """
+    names = list(rows[0]["reductions"])
+    for first in range(0, len(names), 3):
+        group = names[first:first + 3]
+        print_table([(row["claim"], *(_percent(row["reductions"][n]) for n in group))
+                     for row in rows], header=("reduction against independent", *group))
 
 
 def print_claim_columns(exact: Sequence[dict[str, Any]], real: Sequence[dict[str, Any]]) -> None:
@@ -122,7 +170,8 @@ def print_fidelity(report: dict[str, Any]) -> None:
     for entry in report["friction"]:
         twin = ", ".join(f"{f:.3f}" for f in entry["twin_N"])
         law = ", ".join(f"{f:.3f}" for f in entry["law_N"])
-        rows.append((f"F1, F2, Fy at {entry['velocity_m_s']:+.1f} m/s", f"{twin} N (law {law})"))
+        rows.append((f"F1, F2, Fy at {entry['velocity_m_s']:+.1f} m/s", f"{twin} N"))
+        rows.append(("  c_c sign(v) + c_g v", f"{law} N"))
     rows.append(("loop closure gap, 20 m/s^2 move", f"{report['loop_closure_gap_m']:.2e} m"))
     rows.append(("loop closure angle", f"{report['loop_closure_angle_rad']:.2e} rad"))
     for entry in report["stick_slip_error"]:
@@ -173,13 +222,19 @@ def print_identification(result: dict[str, Any]) -> None:
                  for key, row in result["measured"].items()],
                 header=("quantity", "true", "identified", "error", "std error", "from"))
     p = result["parameters"]
-    print(f"\nnotes:\n  k_b1, k_b2 and c_b1, c_b2 act only as sums on F1, F2: each is half "
-          f"the identified sum, as Table I splits them.\n  J_b and J_h follow from eq. (21), "
-          f"J = m L²/12; the true values here differ from that by "
-          f"{100 * p['J_b']['eq21_allowance']:.2f} % and {100 * p['J_h']['eq21_allowance']:.2f} %"
-          f", which bounds what the procedure can recover\n  (and biases m_b, m_1, m_2 a little)."
-          f"\n  standard errors treat samples as independent: on these correlated samples they "
-          f"are lower bounds.\n  campaign wall time {result['wall_time_s']:.1f} s")
+    notes = [
+        "k_b1, k_b2 and c_b1, c_b2 act only as sums on F1, F2: each is half the identified "
+        "sum, as Table I splits them.",
+        f"J_b and J_h follow from eq. (21), J = m L²/12; the true values here differ from that "
+        f"by {100 * p['J_b']['eq21_allowance']:.2f} % and "
+        f"{100 * p['J_h']['eq21_allowance']:.2f} %, which bounds what the procedure can recover "
+        "(and biases m_b, m_1, m_2 a little).",
+        "standard errors treat samples as independent: on these correlated samples they are "
+        "lower bounds.",
+        f"campaign wall time {result['wall_time_s']:.1f} s"]
+    print("\nnotes:")
+    for note in notes:
+        print(textwrap.fill(note, width=98, initial_indent="  ", subsequent_indent="    "))
 
 
 def print_validation(result: dict[str, dict[str, Any]]) -> None:
