@@ -126,7 +126,7 @@ def test_demo_prints_both_tables_and_records_every_view(
                          check=True, env=ENV).stdout
     assert "/ballbar/decoupled/ballbar/path" in out
     for fit in ("1/Fy", "3/F1", "5/torque", "6/torque", "7/torque", "4/F1_F2", "2/torque"):
-        assert f"/identification/{fit}/measured" in out, fit
+        assert f"/identification/{fit}/plot - data columns: [Image" in out, fit
     assert "/identification/table" in out
 
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from gantry_twin.twin.metrics import tool_point
 from gantry_twin.twin.session import RunResult
+from gantry_twin.twin.viewing import BALLBAR_GAIN
 from gantry_twin.twin.viewing.palette import controller_color
 
 __all__ = ["model_vs_twin_figure", "write_report"]
@@ -102,7 +103,8 @@ def _run_series(run: RunResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
                       "F1": rec.force[:, 0], "F2": rec.force[:, 1]}
 
 
-def _ballbar_figure(path: pathlib.Path, runs: list[RunResult], gain: float = 1e5) -> None:
+def _ballbar_figure(path: pathlib.Path, runs: list[RunResult],
+                    gain: float = BALLBAR_GAIN) -> None:
     """Fig. 7: the radius error, amplified, around the reference circle, per controller."""
     columns = min(len(runs), 4)
     rows = -(-len(runs) // columns)
@@ -123,7 +125,12 @@ def _ballbar_figure(path: pathlib.Path, runs: list[RunResult], gain: float = 1e5
                 color=controller_color(run.controller.name), label=run.controller.name)
         ax.set_title(f"{run.controller.name}: max |r - R| = "
                      f"{1e6 * run.metrics['max_radius_error_m']:.2f} µm", fontsize=10)
-        ax.set_rticks([])
+        # Radial scale in µm of radius error: the circle is 0, each ring a micrometre.
+        largest = float(np.max(r - scenario.radius)) * 1e6
+        ticks = [e for e in (-1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
+                 if scenario.radius + gain * e * 1e-6 > 0.0 and e <= max(largest, 0.5)]
+        ax.set_rticks([(scenario.radius + gain * e * 1e-6) * 1e3 for e in ticks])
+        ax.set_yticklabels([f"{e:+g} µm" if e else "0" for e in ticks], fontsize=7)
     fig.suptitle(f"Fig. 7 ballbar, radius error x{gain:g} (mm scale)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

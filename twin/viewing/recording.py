@@ -26,22 +26,31 @@ import rerun.blueprint as rrb
 from gantry_twin.models import GantryParameters
 from gantry_twin.twin.session import RunResult
 
+from .fits import fit_views, send_identification
+from .palette import controller_color
+
 __all__ = ["BALLBAR_GAIN", "YAW_GAIN", "scratch_recording", "spawn_viewer", "write_recording",
            "write_validation"]
 
 YAW_GAIN = 1000.0
 """How much the 3D scene exaggerates the yaw (it is micro-radians)."""
-BALLBAR_GAIN = 2e4
-"""Radius-error amplification of the ballbar plot: 1 µm draws as 2 cm (Fig. 7 style)."""
+BALLBAR_GAIN = 1e5
+"""Radius-error amplification of every ballbar plot (viewer and report): 1 µm draws as 0.1 m,
+the circle's own radius, so the 0.1-10 µm errors of the twin are legible around it."""
 TIMELINE = "time"
 
-_GROUPS = {
-    "errors": ("tracking errors (µm)", ("X1", "X2", "Y")),
-    "sync": ("synchronisation error X1 - X2 (µm)", ("sync",)),
-    "yaw": ("yaw (µrad)", ("yaw",)),
-    "forces": ("motor forces (N)", ("F1", "F2", "Fy")),
-    "reference": ("references (m)", ("X1", "X2", "Y")),
-}
+_PLOTS = (
+    ("errors/X1", "X1 tracking error (µm)"), ("errors/X2", "X2 tracking error (µm)"),
+    ("sync/sync", "synchronisation error X1 - X2 (µm)"), ("errors/Y", "Y tracking error (µm)"),
+    ("log/X1", "log10 |X1 error| (µm): nm and µm on one axis"),
+    ("log/sync", "log10 |X1 - X2 error| (µm)"),
+    ("yaw/yaw", "yaw (µrad)"), ("forces/F1", "F1 (N)"), ("forces/F2", "F2 (N)"),
+    ("forces/Fy", "Fy (N)"), ("reference/X1", "X1 = X2 set-point (m)"),
+    ("reference/Y", "Y set-point (m)"),
+)
+"""(entity under each run's prefix, view title): one plot per signal, one colour per controller."""
+_LOG_FLOOR_UM = 1e-6
+"""log10 views clip |error| below 1e-6 µm (1 fm): what the exact twin's rounding leaves."""
 
 
 def _quaternion_z(angle: np.ndarray) -> np.ndarray:
@@ -98,55 +107,13 @@ def _send_ballbar(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
     r = np.hypot(dx, dy)
     drawn = scenario.radius + BALLBAR_GAIN * (r - scenario.radius)
     path = np.column_stack([drawn * dx / r, drawn * dy / r])
-    rec.log(f"{prefix}/ballbar/path", rr.LineStrips2D([path], radii=[0.0005]), static=True)
+    rec.log(f"{prefix}/ballbar/path", rr.LineStrips2D([path], radii=[0.0005],
+                                                      colors=[_rgb(run.controller.name)]),
+            static=True)
     angle = np.linspace(0.0, 2.0 * math.pi, 721)
     circle = scenario.radius * np.column_stack([np.cos(angle), np.sin(angle)])
     rec.log(f"{prefix}/ballbar/reference", rr.LineStrips2D([circle], radii=[0.0002],
                                                            colors=[[160, 160, 160]]),
-            static=True)
-
-
-_X_LABELS = {"c_y": "Y velocity (m/s)", "c_g1": "X1 velocity (m/s)",
-             "c_g2": "X2 velocity (m/s)", "k_b": "yaw (rad)", "c_b": "yaw rate (rad/s)",
-             "J_theta": "yaw acceleration (rad/s²)", "M": "X acceleration (m/s²)",
-             "M12": "X acceleration (m/s²)", "m_h": "Y acceleration (m/s²)",
-             "m_h d": "Y acceleration (m/s²)"}
-
-
-def _fit_views(campaign: Any) -> list[tuple[str, str]]:
-    """(entity path, view title) of every identification fit."""
-    views = []
-    for experiment in campaign.experiments:
-        number = experiment.name.split(":")[0]
-        for fit_name, fit in experiment.fits.items():
-            x_name = fit.names[fit.plot]
-            unit = "N m" if fit_name == "torque" else "N"
-            views.append((f"identification/{number}/{fit_name.replace('+', '_')}",
-                          f"{experiment.name}: {fit_name} ({unit}) against "
-                          f"{_X_LABELS.get(x_name, x_name)}"))
-    return views
-
-
-def _send_identification(rec: rr.RecordingStream, campaign: Any, table: str) -> None:
-    """Each fit as measured points and fitted line, axes scaled to ±1 (scales in the view)."""
-    paths = iter(_fit_views(campaign))
-    for experiment in campaign.experiments:
-        for fit in experiment.fits.values():
-            path, _ = next(paths)
-            x, y, model = fit.regressor, fit.target, fit.prediction
-            xs, ys = float(np.max(np.abs(x))) or 1.0, float(np.max(np.abs(y))) or 1.0
-            step = max(1, len(x) // 4000)
-            # 2D views draw +y downwards: flip so that up is positive.
-            points = np.column_stack([x[::step] / xs, -y[::step] / ys])
-            order = np.argsort(x)
-            line = np.column_stack([x[order] / xs, -model[order] / ys])
-            rec.log(f"{path}/measured", rr.Points2D(points, radii=0.004), static=True)
-            rec.log(f"{path}/fit", rr.LineStrips2D([line], radii=0.003,
-                                                   colors=[[217, 80, 51]]), static=True)
-            rec.log(f"{path}/scale", rr.TextDocument(
-                f"x: 1 = {xs:.4g}, y: 1 = {ys:.4g}; {fit.samples} samples, residual RMS "
-                f"{fit.residual_rms:.3g}"), static=True)
-    rec.log("identification/table", rr.TextDocument(table, media_type="text/markdown"),
             static=True)
 
 
@@ -178,9 +145,12 @@ def _series(run: RunResult) -> dict[str, dict[str, np.ndarray]]:
     recording = run.recording
     error = recording.tracking_error * 1e6
     reference = recording.reference.position[: recording.ticks]
+    sync = (recording.sync_error - (reference[:, 0] - reference[:, 1])) * 1e6
     return {
         "errors": {"X1": error[:, 0], "X2": error[:, 1], "Y": error[:, 2]},
-        "sync": {"sync": (recording.sync_error - (reference[:, 0] - reference[:, 1])) * 1e6},
+        "sync": {"sync": sync},
+        "log": {"X1": np.log10(np.maximum(np.abs(error[:, 0]), _LOG_FLOOR_UM)),
+                "sync": np.log10(np.maximum(np.abs(sync), _LOG_FLOOR_UM))},
         "yaw": {"yaw": recording.yaw * 1e6},
         "forces": {"F1": recording.force[:, 0], "F2": recording.force[:, 1],
                    "Fy": recording.force[:, 2]},
@@ -188,34 +158,82 @@ def _series(run: RunResult) -> dict[str, dict[str, np.ndarray]]:
     }
 
 
+def _rgb(name: str) -> list[int]:
+    color = controller_color(name).lstrip("#")
+    return [int(color[i:i + 2], 16) for i in (0, 2, 4)]
+
+
 def _send_series(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
     index = [rr.TimeColumn(TIMELINE, duration=run.recording.time)]
+    color = _rgb(run.controller.name)
     for group, signals in _series(run).items():
         for name, values in signals.items():
             path = f"{prefix}/{group}/{name}"
-            rec.log(path, rr.SeriesLines(names=f"{prefix} {name}"), static=True)
+            rec.log(path, rr.SeriesLines(names=run.controller.name, colors=[color]),
+                    static=True)
             rr.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values),
                             recording=rec)
 
 
+def _send_toolpath(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
+    """The tool point's path seen from above, mm (2D views draw +y down: flipped)."""
+    from gantry_twin.twin.metrics import tool_point
+
+    tool = tool_point(run.recording.position, run.params.L_b) * 1e3
+    step = max(1, len(tool) // 5000)
+    rec.log(f"{prefix}/toolpath", rr.LineStrips2D([tool[::step] * [1.0, -1.0]],
+                                                  radii=[rr.Radius.ui_points(1.5)],
+                                                  colors=[_rgb(run.controller.name)]),
+            static=True)
+
+
+def _metrics_markdown(runs: Sequence[RunResult]) -> str:
+    """The runs' main metrics in engineering units, as a markdown table."""
+    keys = [("peak_tracking_error_m", "peak tracking error (µm)", 1e6),
+            ("peak_sync_error_m", "peak X1 - X2 error (µm)", 1e6),
+            ("settling_from_start_s", "move and settle (ms)", 1e3),
+            ("peak_force_N", "peak X1/X2 force (N)", 1.0),
+            ("max_radius_error_m", "ballbar max radius error (µm)", 1e6),
+            ("iso_circular_deviation_m", "ISO 230-4 G (µm)", 1e6)]
+    present = [k for k in keys if k[0] in runs[0].metrics]
+    lines = ["| controller | " + " | ".join(label for _, label, _ in present) + " |",
+             "| --- |" + " --- |" * len(present)]
+    for run in runs:
+        cells = [("n/a" if run.metrics.get(key) is None else f"{run.metrics[key] * scale:.4g}")
+                 for key, _, scale in present]
+        fault = f" (fault: {run.recording.fault.name})" if run.recording.fault else ""
+        lines.append(f"| {run.controller.name}{fault} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def _layout(prefixes: Sequence[str], name: str, ballbar: bool) -> rrb.Horizontal:
-    """3D scenes on the left, one plot per signal group (runs overlaid) on the right."""
-    scenes = [rrb.Spatial3DView(origin=f"/{p}/scene", name=f"{p}: gantry (yaw x{YAW_GAIN:g})")
-              for p in prefixes]
+    """Scenes, tool path and metrics on the left; one plot per signal on the right.
+
+    Every plot overlays the controllers in their colours; its legend sits in the
+    top right corner, where the traces have settled.
+    """
+    group = prefixes[0].rpartition("/")[0]
+    scenes: list[Any] = [rrb.Spatial3DView(origin=f"/{p}/scene",
+                                           name=f"{p}: gantry (yaw x{YAW_GAIN:g})")
+                         for p in prefixes[:2]]
+    scenes.append(rrb.Spatial2DView(origin="/", name="tool path from above (mm)",
+                                    contents=[f"+ /{p}/toolpath" for p in prefixes]))
     if ballbar:
         scenes.append(rrb.Spatial2DView(
             origin="/", name=f"ballbar: radius error x{BALLBAR_GAIN:g}",
             contents=[f"+ /{p}/ballbar/**" for p in prefixes]))
-    plots = [rrb.TimeSeriesView(origin="/", name=title,
-                                contents=[f"+ /{p}/{group}/**" for p in prefixes])
-             for group, (title, _) in _GROUPS.items()]
-    return rrb.Horizontal(rrb.Vertical(*scenes), rrb.Vertical(*plots), column_shares=[2, 3],
-                          name=name)
+    scenes.append(rrb.TextDocumentView(origin=f"/{group or 'run'}/metrics", name="metrics"))
+    legend = rrb.PlotLegend(corner=rrb.Corner2D.RightTop)
+    plots = [rrb.TimeSeriesView(origin="/", name=title, plot_legend=legend,
+                                contents=[f"+ /{p}/{entity}" for p in prefixes])
+             for entity, title in _PLOTS]
+    return rrb.Horizontal(rrb.Vertical(*scenes), rrb.Grid(*plots, grid_columns=2),
+                          column_shares=[2, 5], name=name)
 
 
 def _identification_tab(campaign: Any) -> rrb.Container:
     views = [rrb.Spatial2DView(origin=f"/{path}", name=title)
-             for path, title in _fit_views(campaign)]
+             for path, title in fit_views(campaign)]
     return rrb.Horizontal(rrb.Grid(*views), rrb.TextDocumentView(
         origin="/identification/table", name="identified against true"),
         column_shares=[3, 2], name="identification")
@@ -263,15 +281,21 @@ def write_recording(path: str | pathlib.Path, runs: Sequence[RunResult],
     ballbar = [run.scenario.kind == "ballbar" for run in runs]
     rec.save(str(path), default_blueprint=_blueprint(prefixes, ballbar, campaign))
     try:
+        by_tab: dict[str, list[RunResult]] = {}
         for prefix, run in zip(prefixes, runs, strict=True):
+            by_tab.setdefault(prefix.rpartition("/")[0] or "run", []).append(run)
             _log_machine(rec, prefix, run.params)
             if run.recording.ticks:
                 _send_scene(rec, prefix, run, yaw_gain)
                 _send_series(rec, prefix, run)
+                _send_toolpath(rec, prefix, run)
             if run.scenario.kind == "ballbar" and run.recording.ticks > 1:
                 _send_ballbar(rec, prefix, run)
+        for tab, members in by_tab.items():
+            rec.log(f"{tab}/metrics", rr.TextDocument(_metrics_markdown(members),
+                                                      media_type="text/markdown"), static=True)
         if campaign is not None:
-            _send_identification(rec, campaign, table)
+            send_identification(rec, campaign, table)
     finally:
         rec.flush()
         rec.disconnect()
