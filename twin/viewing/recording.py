@@ -44,11 +44,11 @@ _PLOTS = (
     ("sync/sync", "synchronisation error X1 - X2 (µm)"), ("errors/Y", "Y tracking error (µm)"),
     ("log/X1", "log10 |X1 error| (µm): nm and µm on one axis"),
     ("log/sync", "log10 |X1 - X2 error| (µm)"),
-    ("yaw/yaw", "yaw (µrad)"), ("forces/F1", "F1 (N)"), ("forces/F2", "F2 (N)"),
-    ("forces/Fy", "Fy (N)"), ("reference/X1", "X1 = X2 set-point (m)"),
-    ("reference/Y", "Y set-point (m)"),
+    ("forces/F1", "F1 (N)"), ("forces/F2", "F2 (N)"),
 )
-"""(entity under each run's prefix, view title): one plot per signal, one colour per controller."""
+"""(entity under each run's prefix, view title): one plot per signal, one colour per controller.
+Eight plots in four rows leave each tall enough for a legend of every built-in controller
+(yaw, Fy and the set-points are recorded too; the tool path shows the motion)."""
 _LOG_FLOOR_UM = 1e-6
 """log10 views clip |error| below 1e-6 µm (1 fm): what the exact twin's rounding leaves."""
 
@@ -179,7 +179,7 @@ def _send_toolpath(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None
     """The tool point's path seen from above, mm (2D views draw +y down: flipped)."""
     from gantry_twin.twin.metrics import tool_point
 
-    tool = tool_point(run.recording.position, run.params.L_b) * 1e3
+    tool = tool_point(run.recording.before_fault().position, run.params.L_b) * 1e3
     step = max(1, len(tool) // 5000)
     rec.log(f"{prefix}/toolpath", rr.LineStrips2D([tool[::step] * [1.0, -1.0]],
                                                   radii=[rr.Radius.ui_points(1.5)],
