@@ -96,6 +96,8 @@ class IdealCoulomb:
         self.events = 0
         """Reversals and breakaways resolved since the last :meth:`stick_all`."""
         self._rows: list[tuple[int, int]] = []
+        self._checks: list[tuple[int, int, float]] = []
+        self._sliding: list[tuple[int, int, int]] = []
 
     def set_coulomb(self, coulomb: list[float]) -> None:
         """New nominal Coulomb forces, N; an axis with c_c = 0 slides freely, never sticking.
@@ -145,12 +147,12 @@ class IdealCoulomb:
             mujoco.mj_step(model, data)
             return
         start, span = data.time, self._dt
-        saved, qvel, sign, dofs = self._saved, data.qvel, self.sign, self._dofs
+        saved, qvel = self._saved, data.qvel
         for _ in range(_MAX_EVENTS):
             mujoco.mj_getState(model, data, saved, _STATE)
             _advance(model, data, span, self._dt)
             self.replaying = True
-            crossed = [i for i in range(3) if sign[i] and qvel[dofs[i]] * sign[i] < 0.0]
+            crossed = [i for i, dof, s in self._sliding if qvel[dof] * s < 0.0]
             if crossed:
                 tau = self._to_reversal(crossed, span)
             else:
@@ -167,12 +169,11 @@ class IdealCoulomb:
 
     def _released(self) -> list[tuple[int, float]]:
         force = self._data.efc_force
-        out = []
-        for i, row in self._rows:
-            held = float(force[row])
-            if abs(held) > self.threshold(i):
-                out.append((i, held))
-        return out
+        if self._factor is None:  # the hot path: constant thresholds, no method calls
+            return [(i, float(force[row])) for i, row, limit in self._checks
+                    if not -limit <= force[row] <= limit]
+        return [(i, float(force[row])) for i, row, _ in self._checks
+                if abs(force[row]) > self.threshold(i)]
 
     def _restore_and_advance(self, tau: float) -> None:
         mujoco.mj_setState(self._model, self._data, self._saved, _STATE)
@@ -265,6 +266,9 @@ class IdealCoulomb:
         # Equality rows come first in MuJoCo's constraint order, by equality id.
         stuck = [i for i in range(3) if not self.sign[i] and i not in self._free]
         self._rows = [(i, self._first_row + k) for k, i in enumerate(stuck)]
+        # What step() tests every physics step, rebuilt only when the state changes.
+        self._checks = [(i, row, self.coulomb[i]) for i, row in self._rows]
+        self._sliding = [(i, self._dofs[i], s) for i, s in enumerate(self.sign) if s]
 
 
 def _advance(model: mujoco.MjModel, data: mujoco.MjData, span: float, dt: float) -> None:
