@@ -26,6 +26,7 @@ from .kit import (
     coulomb,
     motor_forces,
 )
+from .matching import matched, matched_cross_coupled
 from .pid import PID, PIDGains
 from .profiles import PiecewiseJerk, jerk_limited, s_curve_ramp, sample_move, trapezoid
 from .schemes import COUPLING_RATIO, CrossCoupled, MasterSlave, YawLoop
@@ -85,13 +86,20 @@ CONTROLLERS: dict[str, tuple[ControllerFactory, str]] = {
     "independent-modelff": (partial(IndependentAxis, feedforward="model"),
                             "the same PID loops with the decoupled controller's model-based "
                             "feedforward (the ablation)"),
-    "master-slave": (MasterSlave, "X1 follows the set-point, X2 follows X1's encoder"),
-    "cross-coupled": (CrossCoupled,
-                      "independent loops plus a coupling loop on X1 - X2 (Koren)"),
-    "yaw-loop": (YawLoop, "gantry mode: common-mode X loop and yaw loop, per-axis feedforward"),
-    "decoupled": (Decoupled,
+    "master-slave": (matched(MasterSlave, ("yaw", "Y")),
+                     "X1 follows the set-point, X2 follows X1's encoder (yaw and Y matched; "
+                     "its X cannot be as well)"),
+    "cross-coupled": (matched_cross_coupled,
+                      "independent loops plus a PI coupling loop on X1 - X2 (Koren), "
+                      "yaw crossover matched"),
+    "yaw-loop": (matched(YawLoop), "gantry mode: common-mode X loop and yaw loop, per-axis "
+                 "feedforward (channels matched)"),
+    "decoupled": (matched(Decoupled),
                   "the paper's model-based decoupling: payload anticipation, modal "
-                  "feedforward and modal PID"),
+                  "feedforward and modal PID (channels matched)"),
+    "decoupled-unmatched": (Decoupled,
+                            "the same, every modal loop at the specification on its own "
+                            "inertia (its yaw loop softer than the baseline's)"),
 }
 """Name -> (factory(params, dt, force_limits, bandwidth), one-line description): the one
 list of controllers every command, comparison, figure and recording takes."""
@@ -121,7 +129,9 @@ def make_controller(name: str, params: GantryParameters, dt: float,
                     ) -> Controller:
     """Builds a registered controller, or a user's (``FILE.py:NAME``, ``module:NAME``)."""
     if name in CONTROLLERS:
-        return CONTROLLERS[name][0](params, dt, force_limits, bandwidth)
+        controller = CONTROLLERS[name][0](params, dt, force_limits, bandwidth)
+        controller.name = name  # a variant built from another's class carries its own name
+        return controller
     if ":" in name:
         return UserController(name, params, dt, force_limits, bandwidth)
     raise ValueError(f"unknown controller '{name}' (registered: {', '.join(CONTROLLERS)}; "

@@ -28,7 +28,8 @@ class Decoupled(FeedbackLoops):
       params: parameter set the controller believes.
       dt: control period, s.
       force_limits: motor force ranges F1, F2, Fy, N.
-      bandwidth: feedback specification, the same as the baseline's.
+      bandwidth: feedback specification; its channel crossovers (matched tuning),
+        when set, apply to eta1 (X), eta2 (yaw) and Y.
       anticipation: sign of the payload-torque anticipation, +1 as derived,
         -1 to reproduce the printed eq. (24), 0 to switch it off.
       feedback: False leaves the feedforward alone (all gains zero), for tests.
@@ -42,9 +43,11 @@ class Decoupled(FeedbackLoops):
         self._model = ModelFeedforward(params, dt, anticipation)
         modal = self._model.modal
         self._inertia_design = modal.inertia(0.0)
-        inertias = (("eta1", modal.total_mass), ("eta2", self._inertia_design), ("Y", params.m_h))
+        inertias = (("eta1", "X", modal.total_mass), ("eta2", "yaw", self._inertia_design),
+                    ("Y", "Y", params.m_h))
         # eta2's gains are designed at Y = 0 and scaled by J(Y) / J(0) every tick.
-        loops = tuple((name, bandwidth.gains(inertia, feedback)) for name, inertia in inertias)
+        loops = tuple((name, bandwidth.channel(channel).gains(inertia, feedback))
+                      for name, channel, inertia in inertias)
         super().__init__(loops, tuple(PID(g, dt) for _, g in loops), bandwidth.describe())
         self._limits = tuple(force_limits)
         self._inv_length = 1.0 / params.L_b

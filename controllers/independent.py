@@ -59,8 +59,9 @@ class IndependentAxis(FeedbackLoops):
             raise ValueError(f"feedforward must be one of {', '.join(FEEDFORWARDS)}, "
                              f"got {feedforward!r}")
         self.name = _NAMES[mode]
-        loops = tuple((axis, bandwidth.gains(m, feedback))
-                      for axis, m in zip(("X1", "X2", "Y"), axis_masses(params), strict=True))
+        loops = tuple((axis, spec.gains(m, feedback)) for axis, spec, m in
+                      zip(("X1", "X2", "Y"), self.axis_bandwidths(bandwidth),
+                          axis_masses(params), strict=True))
         pids = tuple(PID(g, dt, limit) for (_, g), limit in zip(loops, force_limits, strict=True))
         super().__init__(loops, pids, bandwidth.describe())
         self._feedforward: Callable[[Sequence[float]], tuple[float, float, float]] | None = None
@@ -68,6 +69,11 @@ class IndependentAxis(FeedbackLoops):
             self._feedforward = AxisFeedforward(params, dt).forces
         elif mode == "model":
             self._feedforward = ModelFeedforward(params, dt).forces
+
+    def axis_bandwidths(self, bandwidth: Bandwidth) -> tuple[Bandwidth, Bandwidth, Bandwidth]:
+        """Specification of the X1, X2 and Y loops: each actuator at ``bandwidth``'s
+        crossover (the industrial design ignores channel crossovers)."""
+        return bandwidth, bandwidth, bandwidth
 
     def feedforward(self, ref: Sequence[float]) -> tuple[float, float, float]:
         """The tick's feedforward forces (F1, F2, Fy), N."""

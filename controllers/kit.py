@@ -20,14 +20,17 @@ a zero-order-hold force is exact for the rigid body. Pure Python floats.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
 from gantry_twin.models import GantryParameters, ModalModel
+from gantry_twin.models.validation import check_fields
 
 from .pid import NO_FEEDBACK, PID, PIDGains
 
 __all__ = [
+    "CHANNELS",
     "DEFAULT_BANDWIDTH",
     "AxisFeedforward",
     "Bandwidth",
@@ -44,6 +47,10 @@ __all__ = [
 ]
 
 
+CHANNELS = ("X", "yaw", "Y")
+"""The channels loops are matched in: common mode X = (X1 + X2)/2, yaw Θ = (X1 - X2)/L_b, Y."""
+
+
 @dataclasses.dataclass(frozen=True)
 class Bandwidth:
     """Feedback specification shared by all loops of every controller.
@@ -52,11 +59,32 @@ class Bandwidth:
       crossover_hz: open-loop crossover frequency, Hz.
       phase_margin_deg: phase margin, degrees.
       integral_ratio: crossover over integrator corner frequency.
+      channels: crossovers of the X (common), yaw and Y channels, Hz, for
+        controllers whose loops act on channels (matched tuning); None: every
+        loop at ``crossover_hz``.
     """
 
     crossover_hz: float = 40.0
     phase_margin_deg: float = 45.0
     integral_ratio: float = 5.0
+    channels: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        check_fields(self, positive=("crossover_hz", "integral_ratio"), context="bandwidth ")
+        if not 0.0 < self.phase_margin_deg < 90.0:
+            raise ValueError(f"bandwidth phase_margin_deg must be in (0, 90), got "
+                             f"{self.phase_margin_deg!r}")
+        if self.channels is not None and (len(self.channels) != 3 or not all(
+                math.isfinite(f) and f > 0.0 for f in self.channels)):
+            raise ValueError(f"bandwidth channels must be three crossovers > 0 Hz, got "
+                             f"{self.channels!r}")
+
+    def channel(self, name: str) -> Bandwidth:
+        """The specification of channel ``name`` (X, yaw or Y): its own crossover if set."""
+        if self.channels is None:
+            return self
+        crossover = self.channels[CHANNELS.index(name)]
+        return dataclasses.replace(self, crossover_hz=crossover, channels=None)
 
     def gains(self, inertia: float, on: bool = True) -> PIDGains:
         """PID gains for a loop that sees ``inertia`` (kg or kg m^2); zero when not ``on``."""
@@ -67,7 +95,12 @@ class Bandwidth:
 
     def describe(self) -> str:
         """The design rule with its numbers, one line."""
-        return (f"crossover {self.crossover_hz:g} Hz, phase margin {self.phase_margin_deg:g} deg, "
+        if self.channels is not None:
+            x, yaw, y = self.channels
+            crossover = f"crossovers X {x:.1f}, yaw {yaw:.1f}, Y {y:.1f} Hz"
+        else:
+            crossover = f"crossover {self.crossover_hz:g} Hz"
+        return (f"{crossover}, phase margin {self.phase_margin_deg:g} deg, "
                 f"integrator at crossover/{self.integral_ratio:g}: kp = J wc^2 cos(PM), "
                 f"kd = kp (tan(PM) + 1/{self.integral_ratio:g}) / wc, "
                 f"ki = kp wc / {self.integral_ratio:g}, J the inertia the loop sees")

@@ -42,6 +42,12 @@ class MasterSlave(IndependentAxis):
 
     Both axes keep the set-point's per-axis feedforward, so the slave is not
     late by a loop's lag in the rigid-body force, only in its correction.
+    Channel crossovers (matched tuning), when set, design the master X1 from
+    the X channel's and the slave X2 from the yaw channel's. The slave's one
+    loop serves both channels, so no pair of X loops gives the baseline's X and
+    yaw crossovers at once (yaw over X stays above 2.7, the baseline's is 1.7):
+    matched in yaw, the X channel comes out near 24 Hz; matched in X, the yaw
+    near 125 Hz with 30 degrees of phase margin.
     """
 
     def __init__(self, params: GantryParameters, dt: float, force_limits: Sequence[float],
@@ -49,6 +55,10 @@ class MasterSlave(IndependentAxis):
         super().__init__(params, dt, force_limits, bandwidth)
         self.name = "master-slave"
         self.design += "; X2's set-point is X1's encoder (master X1, slave X2)"
+
+    def axis_bandwidths(self, bandwidth: Bandwidth) -> tuple[Bandwidth, Bandwidth, Bandwidth]:
+        """Master X1 on the X channel's crossover, slave X2 on the yaw channel's, Y on Y's."""
+        return bandwidth.channel("X"), bandwidth.channel("yaw"), bandwidth.channel("Y")
 
     def errors(self, ref: Sequence[float], meas: Sequence[float]
                ) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
@@ -60,26 +70,29 @@ class MasterSlave(IndependentAxis):
 class CrossCoupled(IndependentAxis):
     """Independent loops plus a coupling PID C on e_s = e1 - e2: F1 += C(e_s), F2 -= C(e_s).
 
-    Rule: C's gains are ``COUPLING_RATIO`` times the mean of the X1 and X2
+    Rule: C's (kp, ki, kd) are ``ratios`` times the mean of the X1 and X2
     loops' gains, so the differential (synchronising) mode sees
-    (1 + 2 ratio) times the per-axis gain, twice at 0.5, while the common mode
-    is untouched.
+    (1 + 2 ratio) times the per-axis gain, while the common mode is untouched.
+    ``COUPLING_RATIO`` on all three doubles it (the unmatched design); the
+    matched design keeps the yaw crossover with a PI coupling
+    (``controllers.matching``).
     """
 
     def __init__(self, params: GantryParameters, dt: float, force_limits: Sequence[float],
                  bandwidth: Bandwidth = DEFAULT_BANDWIDTH,
-                 ratio: float = COUPLING_RATIO) -> None:
+                 ratios: tuple[float, float, float] = (COUPLING_RATIO,) * 3) -> None:
         super().__init__(params, dt, force_limits, bandwidth)
         self.name = "cross-coupled"
         (_, g1), (_, g2) = self.loops[0], self.loops[1]
-        coupling = PIDGains(kp=ratio * (g1.kp + g2.kp) / 2, ki=ratio * (g1.ki + g2.ki) / 2,
-                            kd=ratio * (g1.kd + g2.kd) / 2)
+        rp, ri, rd = ratios
+        coupling = PIDGains(kp=rp * (g1.kp + g2.kp) / 2, ki=ri * (g1.ki + g2.ki) / 2,
+                            kd=rd * (g1.kd + g2.kd) / 2)
         self.loops = (*self.loops, ("X1-X2", coupling))
         self._coupling = PID(coupling, dt)
         self._pids = (*self._pids, self._coupling)
         self._limits = tuple(force_limits)
-        self.design += (f"; coupling PID on e1 - e2 with {ratio:g} x the mean X gains, "
-                        "+ to F1 and - to F2 (Koren)")
+        self.design += (f"; coupling PID on e1 - e2 with {rp:.3g}, {ri:.3g}, {rd:.3g} x the "
+                        "mean X kp, ki, kd, + to F1 and - to F2 (Koren)")
 
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         """Forces (F1, F2, Fy) in N (see ``controllers.base.Controller``)."""
@@ -107,8 +120,9 @@ class YawLoop(FeedbackLoops):
     def __init__(self, params: GantryParameters, dt: float, force_limits: Sequence[float],
                  bandwidth: Bandwidth = DEFAULT_BANDWIDTH) -> None:
         modal = ModalModel.of(params)
-        loops = (("X", bandwidth.gains(modal.total_mass)),
-                 ("yaw", bandwidth.gains(modal.inertia_fixed)), ("Y", bandwidth.gains(params.m_h)))
+        loops = (("X", bandwidth.channel("X").gains(modal.total_mass)),
+                 ("yaw", bandwidth.channel("yaw").gains(modal.inertia_fixed)),
+                 ("Y", bandwidth.channel("Y").gains(params.m_h)))
         pids = (PID(loops[0][1], dt), PID(loops[1][1], dt), PID(loops[2][1], dt, force_limits[2]))
         super().__init__(loops, pids, bandwidth.describe()
                          + "; X on the total mass, yaw on the yaw inertia at Y = 0")

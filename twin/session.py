@@ -6,17 +6,20 @@ import dataclasses
 from typing import Any
 
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller, make_controller
+from gantry_twin.controllers.matching import crossovers
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
+from .frf import DEFAULT_EXCITATION, Excitation, FrfData, measure_frf
 from .injection import Injection
+from .loops import FrfAnalysis, analyse
 from .machine import GantryTwin
 from .metrics import circle_metrics, compute_metrics
-from .runner import DEFAULT_CONTROL_RATE_HZ, Recording, simulate
+from .runner import DEFAULT_CONTROL_RATE_HZ, Fault, Recording, simulate
 from .scenarios import MAX_DURATION_S, Scenario
 from .supervision import DEFAULT_LIMITS, Limits, saturated_time
 
-__all__ = ["RunResult", "run_scenario"]
+__all__ = ["FrfResult", "FrfRunError", "RunResult", "measure_loops", "run_scenario"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,3 +102,46 @@ def run_scenario(scenario: Scenario, controller: str | Controller = "independent
         metrics.update(circle_metrics(recording, scenario.center, scenario.radius,
                                       twin.rail_spacing))
     return RunResult(scenario, controller, params, recording, metrics, realism)
+
+
+@dataclasses.dataclass(frozen=True)
+class FrfResult:
+    """One ``frf`` measurement: the data, what they say, the controller measured."""
+
+    data: FrfData
+    analysis: FrfAnalysis
+    controller: Controller
+    params: GantryParameters
+
+
+def measure_loops(controller: str | Controller = "independent", *,
+                  params: GantryParameters = TABLE_I,
+                  model_params: GantryParameters | None = None, y: float = 0.0,
+                  control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
+                  bandwidth: Bandwidth = DEFAULT_BANDWIDTH, realism: Realism = EXACT,
+                  seed: int | None = None,
+                  excitation: Excitation = DEFAULT_EXCITATION) -> FrfResult:
+    """Measures plant and loops of ``controller`` on the twin with the payload at ``y`` (m).
+
+    Arguments as :func:`run_scenario`'s; the design crossovers are those the
+    controller's feedback predicts on the linear model of what it believes.
+    """
+    twin = GantryTwin(params, realism=realism, seed=seed)
+    dt = 1.0 / control_rate_hz
+    believed = model_params or params
+    if isinstance(controller, str):
+        controller = make_controller(controller, believed, dt, twin.force_limits, bandwidth)
+    design = crossovers(controller, believed, dt, y)
+    data = measure_frf(twin, controller, y, excitation, control_rate_hz)
+    if data.fault is not None:
+        raise FrfRunError(data.fault)
+    analysis = analyse(data, controller.name, params, dt, design, realism)
+    return FrfResult(data, analysis, controller, params)
+
+
+class FrfRunError(RuntimeError):
+    """The measurement run faulted (a loop unstable, a limit tripped)."""
+
+    def __init__(self, fault: Fault) -> None:
+        super().__init__(f"the FRF run faulted at {fault.time:.4g} s: {fault.reason}")
+        self.fault = fault

@@ -20,7 +20,7 @@ from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.twin.scenarios import MAX_DURATION_S
 from gantry_twin.twin.series import SERIES_FORMATS
 
-from . import commands
+from . import commands, frequency
 from .cli_support import (
     EXIT_BAD_INPUT,
     InputError,
@@ -32,6 +32,7 @@ from .cli_support import (
     positive_float,
     series_path,
 )
+from .frequency import stroke_position
 
 __all__ = ["main"]
 
@@ -97,6 +98,23 @@ def _command(sub: Any, name: str, help_text: str, func: Any, *, machine: bool = 
     return parser
 
 
+def _add_frf(sub: Any) -> None:
+    frf = _command(sub, "frf", "plant and loops measured in the frequency domain",
+                   frequency.cmd_frf, model=True, json_help="write modes, loops and margins")
+    group = frf.add_mutually_exclusive_group()
+    group.add_argument("--controller", default="independent", type=controller_name,
+                       metavar="NAME", help=_CONTROLLER_HELP + " (default independent)")
+    group.add_argument("--controllers", type=controller_list, metavar="A,B,...",
+                       help="several controllers, measured one after the other")
+    group.add_argument("--all", action="store_true", help="every registered controller")
+    frf.add_argument("--y", type=stroke_position, default=0.0, metavar="M",
+                     help="payload position, m (default 0)")
+    frf.add_argument("--png", metavar="OUT.png", help="write the Bode plots")
+    frf.add_argument("--rrd", metavar="OUT.rrd", help="write the Bode plots as a Rerun recording")
+    add_realism_options(frf)
+    _add_rate(frf)
+
+
 def _parser() -> _Parser:
     parser = _Parser(prog="gantry-twin",
                      description="gantry-twin: a digital twin of a dual-drive gantry stage "
@@ -132,6 +150,7 @@ def _parser() -> _Parser:
     add_realism_options(_command(sub, "paper", "the paper's claims measured on the twin",
                                  commands.cmd_paper, model=True,
                                  json_help="write the claims table as JSON"))
+    _add_frf(sub)
     _add_rate(_command(sub, "gains", "every controller's gains and their design rule",
                        commands.cmd_gains))
 

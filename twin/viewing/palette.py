@@ -9,7 +9,7 @@ __all__ = ["controller_color"]
 _BUILT_IN = {
     "independent": "#d95f02", "independent-pid": "#a6761d", "independent-modelff": "#7570b3",
     "master-slave": "#e7298a", "cross-coupled": "#66a61e", "yaw-loop": "#e6ab02",
-    "decoupled": "#1b9e77", "twin": "#1b9e77", "model": "#7570b3",
+    "decoupled": "#1b9e77", "decoupled-unmatched": "#666666", "twin": "#1b9e77", "model": "#7570b3",
 }
 _OTHERS = ("#1f78b4", "#b2df8a", "#fb9a99", "#cab2d6", "#ff7f00", "#6a3d9a", "#b15928")
 
