@@ -23,11 +23,9 @@ import functools
 import math
 from collections.abc import Callable, Sequence
 
-import control
 import numpy as np
 
 from gantry_twin.models import GantryParameters
-from gantry_twin.models.linear import plant
 
 from .base import Controller
 from .kit import CHANNELS, Bandwidth
@@ -61,6 +59,7 @@ class Prediction:
 
     def crossover_hz(self, channel: str) -> float:
         """Highest frequency where |L_j| = 1 (python-control on the FRD), Hz; nan if none."""
+        import control  # a second to import: only when a loop is predicted
         omega = 2.0 * math.pi * self.frequency_hz
         loop = control.frd(self.loops[:, CHANNELS.index(channel)], omega)
         wc = control.stability_margins(loop, returnall=True)[4]
@@ -119,6 +118,9 @@ def _drive(controller: Controller, ref: Sequence[float], error: np.ndarray, half
 def predict(controller: Controller, params: GantryParameters, dt: float, y: float = 0.0
             ) -> Prediction:
     """The loops of ``controller`` on the linear model of ``params`` (payload at ``y``)."""
+    import control
+
+    from gantry_twin.models.linear import plant
     frequency, k_position, k_velocity = _feedback(controller, params, y, dt)
     model = plant(params, y)
     n = 3

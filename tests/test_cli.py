@@ -135,8 +135,12 @@ def test_compare_prints_gains_and_writes_the_schema(tmp_path: pathlib.Path,
     assert main(["compare", "p2p-sync", "--json", str(out)]) == 0
     payload = json.loads(out.read_text())
     assert set(payload) == {"scenario", "realism", "seed", "baseline", "controllers",
-                            "reduction"}
+                            "reduction", "crossovers"}
     assert list(payload["controllers"]) == ["independent", "decoupled"]
+    crossovers = payload["crossovers"]  # measured: the loops are matched channel by channel
+    for channel in ("X", "yaw", "Y"):
+        assert crossovers["decoupled"][channel] == pytest.approx(
+            crossovers["independent"][channel], rel=0.1)
     assert payload["baseline"] == "independent" and list(payload["reduction"]) == ["decoupled"]
     ind, dec = payload["controllers"]["independent"], payload["controllers"]["decoupled"]
     assert payload["reduction"]["decoupled"]["peak_force_N"] == pytest.approx(

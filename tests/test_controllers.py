@@ -75,7 +75,7 @@ def test_integrator_accumulates_when_not_saturated() -> None:
 def test_same_crossover_for_every_loop_of_both_controllers() -> None:
     """Gains scale with the inertia each loop sees, so kp / inertia is common."""
     independent = make_controller("independent", TABLE_I, 1e-4, LIMITS)
-    decoupled = make_controller("decoupled", TABLE_I, 1e-4, LIMITS)
+    decoupled = make_controller("decoupled-unmatched", TABLE_I, 1e-4, LIMITS)
     inertias = [*axis_masses(TABLE_I), TABLE_I.total_mass, yaw_modal_inertia(TABLE_I, 0.0),
                 TABLE_I.m_h]
     gains = [*independent.gains, *decoupled.gains]

@@ -34,7 +34,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from scipy import signal
 
 from gantry_twin.controllers.base import Controller
 from gantry_twin.controllers.profiles import s_curve_ramp
@@ -46,7 +45,8 @@ from .runner import DEFAULT_CONTROL_RATE_HZ, Fault, simulate
 from .scenarios import STROKE_M
 from .supervision import DEFAULT_LIMITS
 
-__all__ = ["CHANNELS", "DEFAULT_EXCITATION", "Excitation", "FrfData", "measure_frf", "multisine"]
+__all__ = ["CHANNELS", "DEFAULT_EXCITATION", "QUICK_EXCITATION", "Excitation", "FrfData",
+           "measure_frf", "multisine"]
 
 CHANNELS = ("X", "yaw", "Y")
 """Measurement channels: common mode, yaw, payload (forces N, N m, N; outputs m, rad, m)."""
@@ -102,6 +102,9 @@ class Excitation:
 
 DEFAULT_EXCITATION = Excitation()
 """1-500 Hz at 1 Hz, three measured periods after one of settling, per channel."""
+QUICK_EXCITATION = Excitation(f_min_hz=2.0, period_s=0.5, periods=2)
+"""2-500 Hz at 2 Hz, two measured periods: crossovers to a fraction of a per cent, in
+4.5 s simulated (compare and paper print them)."""
 
 
 def multisine(lines: np.ndarray, samples: int) -> np.ndarray:
@@ -231,6 +234,7 @@ def _plan(excitation: Excitation, y: float, rate_hz: float, rail_spacing: float
 def _spectra(d: np.ndarray, z: np.ndarray, per_period: int, lines: np.ndarray,
              coherence: bool) -> tuple[np.ndarray, np.ndarray | None]:
     """H1 = S_dz / S_dd at ``lines``, and the coherence of z with d when asked."""
+    from scipy import signal  # half a second to import: only when measuring
     options: dict[str, Any] = {"fs": 1.0, "window": "boxcar", "nperseg": per_period,
                                "noverlap": 0, "detrend": "constant"}
     _, s_dd = signal.welch(d, **options)

@@ -6,13 +6,11 @@ import dataclasses
 from typing import Any
 
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller, make_controller
-from gantry_twin.controllers.matching import crossovers
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
 from .frf import DEFAULT_EXCITATION, Excitation, FrfData, measure_frf
 from .injection import Injection
-from .loops import FrfAnalysis, analyse
 from .machine import GantryTwin
 from .metrics import circle_metrics, compute_metrics
 from .runner import DEFAULT_CONTROL_RATE_HZ, Fault, Recording, simulate
@@ -109,7 +107,7 @@ class FrfResult:
     """One ``frf`` measurement: the data, what they say, the controller measured."""
 
     data: FrfData
-    analysis: FrfAnalysis
+    analysis: Any  # twin.loops.FrfAnalysis, imported with python-control when measured
     controller: Controller
     params: GantryParameters
 
@@ -126,6 +124,10 @@ def measure_loops(controller: str | Controller = "independent", *,
     Arguments as :func:`run_scenario`'s; the design crossovers are those the
     controller's feedback predicts on the linear model of what it believes.
     """
+    from gantry_twin.controllers.matching import crossovers  # python-control, slycot
+
+    from .loops import analyse
+
     twin = GantryTwin(params, realism=realism, seed=seed)
     dt = 1.0 / control_rate_hz
     believed = model_params or params

@@ -98,6 +98,11 @@ def _command(sub: Any, name: str, help_text: str, func: Any, *, machine: bool = 
     return parser
 
 
+def _add_frf_switch(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--no-frf", dest="frf", action="store_false",
+                        help="skip measuring each controller's crossovers (about 2 s each)")
+
+
 def _add_frf(sub: Any) -> None:
     frf = _command(sub, "frf", "plant and loops measured in the frequency domain",
                    frequency.cmd_frf, model=True, json_help="write modes, loops and margins")
@@ -110,6 +115,7 @@ def _add_frf(sub: Any) -> None:
     frf.add_argument("--y", type=stroke_position, default=0.0, metavar="M",
                      help="payload position, m (default 0)")
     frf.add_argument("--png", metavar="OUT.png", help="write the Bode plots")
+    frf.add_argument("--markdown", metavar="OUT.md", help="write the margins table as markdown")
     frf.add_argument("--rrd", metavar="OUT.rrd", help="write the Bode plots as a Rerun recording")
     add_realism_options(frf)
     _add_rate(frf)
@@ -145,11 +151,13 @@ def _parser() -> _Parser:
                          help="write each controller's time series to DIR/NAME.csv")
     compare.add_argument("--series-format", choices=SERIES_FORMATS, default=".csv",
                          help="file type of --series (default .csv)")
+    _add_frf_switch(compare)
     compare.set_defaults(func=commands.cmd_compare)
 
-    add_realism_options(_command(sub, "paper", "the paper's claims measured on the twin",
-                                 commands.cmd_paper, model=True,
-                                 json_help="write the claims table as JSON"))
+    paper = _command(sub, "paper", "the paper's claims measured on the twin",
+                     commands.cmd_paper, model=True, json_help="write the claims table as JSON")
+    add_realism_options(paper)
+    _add_frf_switch(paper)
     _add_frf(sub)
     _add_rate(_command(sub, "gains", "every controller's gains and their design rule",
                        commands.cmd_gains))

@@ -107,15 +107,16 @@ def add_realism_options(parser: argparse.ArgumentParser) -> None:
                         help="seed of the encoder noise (default: drawn, printed and recorded)")
 
 
-def realism_options(args: argparse.Namespace) -> dict[str, Any]:
-    """``{"realism", "seed"}`` from --realism/--seed; prints the seed a realism run uses."""
+def realism_options(args: argparse.Namespace, quiet: bool = False) -> dict[str, Any]:
+    """``{"realism", "seed"}`` from --realism/--seed; prints the seed a realism run uses
+    (unless ``quiet``)."""
     from gantry_twin.twin.machine import resolve_seed
 
     if args.realism is not None and not args.realism.strip():
         raise InputError("--realism '': give paper, exact, a list of phenomena or a .toml file")
     realism = EXACT if args.realism is None else parse_realism(args.realism)
     seed = resolve_seed(realism, args.seed)
-    if realism.active:
+    if realism.active and not quiet:
         print(f"realism: {', '.join(realism.active)}; seed {seed} "
               f"(repeat with --seed {seed})")
     return {"realism": realism, "seed": seed}
@@ -275,9 +276,9 @@ def write_rrd(args: argparse.Namespace, runs: Sequence[Any], by_scenario: bool =
 
 
 def check_outputs(args: argparse.Namespace) -> None:
-    """Refuses two outputs of one command on the same file (--json, --rrd, --series)."""
+    """Refuses two outputs of one command on the same file (--json, --rrd, --series, ...)."""
     seen: dict[pathlib.Path, str] = {}
-    for option in ("json", "rrd", "series"):
+    for option in ("json", "rrd", "series", "png", "markdown"):
         value = getattr(args, option, None)
         if value is None:
             continue

@@ -12,6 +12,7 @@ from typing import Any
 from gantry_twin.controllers import CONTROLLERS
 from gantry_twin.models import TABLE_I
 from gantry_twin.twin import interrupt
+from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.twin.scenarios import SCENARIOS, get_scenario
 
 from . import tables
@@ -32,6 +33,7 @@ from .cli_support import (
     write_rrd,
     write_series_files,
 )
+from .frequency import measured_crossovers, print_crossovers
 
 __all__ = [
     "cmd_bench",
@@ -92,8 +94,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for run in runs:
         tables.print_gains(run.controller)
     tables.print_comparison(comparison)
+    document = comparison.as_json()
+    if args.frf:
+        document["crossovers"] = measured_crossovers(
+            list(comparison.runs), machine_params(args.params), believed_params(args),
+            realism_options(args, quiet=True), args.control_rate)
+        print_crossovers(document["crossovers"])
     if args.json is not None:
-        write_json(args.json, comparison.as_json())
+        write_json(args.json, document)
     if args.series is not None:
         folder = pathlib.Path(args.series)
         write_series_files([(folder / f"{_file_name(name)}{args.series_format}", run)
@@ -108,7 +116,7 @@ def _file_name(controller: str) -> str:
 
 
 def cmd_paper(args: argparse.Namespace) -> int:
-    from .paper import claims_table
+    from .paper import built_ins, claims_table
 
     check_outputs(args)
     params, model = machine_params(args.params), believed_params(args)
@@ -130,6 +138,10 @@ def cmd_paper(args: argparse.Namespace) -> int:
               "against independent):")
         tables.print_claim_columns(rows, payload["claims_realism"])
         faulted += [run for by_controller in real.values() for run in by_controller.values()]
+    if args.frf:
+        payload["crossovers"] = measured_crossovers(built_ins(), params, model, {},
+                                                    DEFAULT_CONTROL_RATE_HZ)
+        print_crossovers(payload["crossovers"])
     if args.json is not None:
         write_json(args.json, payload)
     return report_faults(faulted)

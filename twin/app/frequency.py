@@ -6,6 +6,7 @@ import argparse
 import math
 import pathlib
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -188,8 +189,38 @@ def cmd_frf(args: argparse.Namespace) -> int:
         write_json(args.json, documents[0] if len(documents) == 1 else {"results": documents})
     if args.png is not None:
         bode_figure(args.png, results, analytic)
+    if args.markdown is not None:
+        pathlib.Path(args.markdown).write_text(margins_markdown(results))
     if args.rrd is not None:
         from gantry_twin.twin.viewing.bode import write_frf_recording
 
         write_frf_recording(args.rrd, results, analytic, margins_markdown(results))
     return 0
+
+
+def measured_crossovers(names: Sequence[str], params: Any, model: Any, machine: dict[str, Any],
+                        rate_hz: float) -> dict[str, dict[str, float | None]]:
+    """Each controller's measured crossover per channel at Y = 0, Hz (the quick excitation)."""
+    from gantry_twin.twin.frf import QUICK_EXCITATION
+    from gantry_twin.twin.session import FrfRunError, measure_loops
+
+    out: dict[str, dict[str, float | None]] = {}
+    for name in names:
+        try:
+            result = measure_loops(name, params=params, model_params=model,
+                                   control_rate_hz=rate_hz, excitation=QUICK_EXCITATION,
+                                   **machine)
+        except FrfRunError:
+            out[name] = dict.fromkeys(CHANNELS)
+            continue
+        out[name] = {c: m.crossover_hz for c, m in result.analysis.loops.items()}
+    return out
+
+
+def print_crossovers(crossovers: dict[str, dict[str, float | None]]) -> None:
+    """The measured crossovers of compared controllers, one line each."""
+    print("\nmeasured crossovers at Y = 0 (gantry-twin frf; the loops are matched when the "
+          "channels agree):")
+    for name, by_channel in crossovers.items():
+        cells = ", ".join(f"{c} {_cell(v)} Hz" for c, v in by_channel.items())
+        print(f"  {name:<20} {cells}")
