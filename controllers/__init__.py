@@ -86,9 +86,9 @@ CONTROLLERS: dict[str, tuple[ControllerFactory, str]] = {
     "independent-modelff": (partial(IndependentAxis, feedforward="model"),
                             "the same PID loops with the decoupled controller's model-based "
                             "feedforward (the ablation)"),
-    "master-slave": (matched(MasterSlave, ("yaw", "Y")),
-                     "X1 follows the set-point, X2 follows X1's encoder (yaw and Y matched; "
-                     "its X cannot be as well)"),
+    "master-slave": (matched(MasterSlave),
+                     "X1 follows the set-point, X2 follows X1's encoder and gets X1's "
+                     "correction force (channels matched)"),
     "cross-coupled": (matched_cross_coupled,
                       "independent loops plus a PI coupling loop on X1 - X2 (Koren), "
                       "yaw crossover matched"),

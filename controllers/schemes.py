@@ -41,20 +41,27 @@ class MasterSlave(IndependentAxis):
     """Per-axis loops; the slave X2's position and velocity set-point is X1's measurement.
 
     Both axes keep the set-point's per-axis feedforward, so the slave is not
-    late by a loop's lag in the rigid-body force, only in its correction.
-    Channel crossovers (matched tuning), when set, design the master X1 from
-    the X channel's and the slave X2 from the yaw channel's. The slave's one
-    loop serves both channels, so no pair of X loops gives the baseline's X and
-    yaw crossovers at once (yaw over X stays above 2.7, the baseline's is 1.7):
-    matched in yaw, the X channel comes out near 24 Hz; matched in X, the yaw
-    near 125 Hz with 30 degrees of phase margin.
+    late by a loop's lag in the rigid-body force, only in its correction. With
+    ``share_correction`` (the built-in) the master's correction force goes to
+    the slave's motor too, as gantry drives in master-slave mode feed the
+    master's force command to the slave: the master's loop then moves the whole
+    gantry (the X channel) and the slave's loop only its yaw, so each channel
+    has a loop of its own. Without it (the classic scheme) the slave's one loop
+    serves both channels, and no pair of X loops gives the baseline's X and yaw
+    crossovers at once (yaw over X stays above 2.7 against the baseline's 1.65).
+    Channel crossovers (matched tuning), when set, design the master from the
+    X channel's and the slave from the yaw channel's.
     """
 
     def __init__(self, params: GantryParameters, dt: float, force_limits: Sequence[float],
-                 bandwidth: Bandwidth = DEFAULT_BANDWIDTH) -> None:
+                 bandwidth: Bandwidth = DEFAULT_BANDWIDTH, share_correction: bool = True) -> None:
         super().__init__(params, dt, force_limits, bandwidth)
         self.name = "master-slave"
+        self._share = share_correction
+        self._limits = tuple(force_limits)
         self.design += "; X2's set-point is X1's encoder (master X1, slave X2)"
+        if share_correction:
+            self.design += ", X1's correction force fed to X2 as well"
 
     def axis_bandwidths(self, bandwidth: Bandwidth) -> tuple[Bandwidth, Bandwidth, Bandwidth]:
         """Master X1 on the X channel's crossover, slave X2 on the yaw channel's, Y on Y's."""
@@ -65,6 +72,19 @@ class MasterSlave(IndependentAxis):
         """X2's error is against X1's measurement; X1 and Y against the set-point."""
         return ((ref[0] - meas[0], ref[3] - meas[3]), (meas[0] - meas[1], meas[3] - meas[4]),
                 (ref[2] - meas[2], ref[5] - meas[5]))
+
+    def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
+        """Forces (F1, F2, Fy) in N (see ``controllers.base.Controller``)."""
+        if not self._share:
+            return super().update(ref, meas)
+        ff = self.feedforward(ref)
+        (e1, r1), (e2, r2), (ey, ry) = self.errors(ref, meas)
+        pid1, pid2, pidy = self._pids
+        master = pid1.propose(e1, r1)
+        f1, f2 = ff[0] + master, ff[1] + master + pid2.propose(e2, r2)
+        l1, l2, _ = self._limits
+        commit_within((pid1, pid2), (f1, f2), (l1, l2))
+        return clamp(f1, l1), clamp(f2, l2), pidy.update(ey, ry, ff[2])
 
 
 class CrossCoupled(IndependentAxis):

@@ -1,6 +1,6 @@
 """Screenshots of the Rerun viewer's tabs, rendered headless, for the README.
 
-    python docs/render_viewer.py [--out docs/figures] [--seconds 15]
+    python docs/render_viewer.py [--out docs/figures] [--seconds 15] [--rrd FILE.rrd]
 
 Runs what ``gantry-twin demo`` records (the paper's three experiments with every
 registered controller, and the identification campaign), writes each tab as a
@@ -9,7 +9,8 @@ the Rerun viewer on a virtual screen and saves a PNG of it. Needs Debian's
 ``xvfb``, ``mesa-vulkan-drivers`` (Vulkan on the CPU: lavapipe) and
 ``imagemagick`` (``import``); Xvfb runs with ``-extension Composite``, which the
 viewer needs to draw at all there. The viewer's analytics are off (its own
-config folder, as ``--spawn`` does).
+config folder, as ``--spawn`` does). With ``--rrd`` it renders that recording
+alone (``gantry-twin frf --all --rrd frf.rrd``: ``viewer_frf.png``).
 """
 
 from __future__ import annotations
@@ -81,6 +82,7 @@ def main() -> None:
     parser.add_argument("--out", default="docs/figures", help="folder for the PNG files")
     parser.add_argument("--seconds", type=float, default=15.0,
                         help="how long each tab renders before its screenshot")
+    parser.add_argument("--rrd", help="render this recording only (viewer_STEM.png)")
     args = parser.parse_args()
     xvfb = _need("Xvfb", "xvfb")
     viewer = shutil.which("rerun", path=str(pathlib.Path(sys.executable).parent))
@@ -95,7 +97,8 @@ def main() -> None:
     try:
         time.sleep(2.0)
         with tempfile.TemporaryDirectory() as folder:
-            for tab, recording in _recordings(pathlib.Path(folder)):
+            given = [(pathlib.Path(args.rrd).stem, pathlib.Path(args.rrd))] if args.rrd else None
+            for tab, recording in given or _recordings(pathlib.Path(folder)):
                 png = out / f"viewer_{tab}.png"
                 _screenshot(viewer, recording, png, args.seconds, env)
                 print(f"wrote {png}")

@@ -153,8 +153,6 @@ def test_every_built_in_is_matched_to_the_baseline(measured: dict[str, object]) 
         channels = ("X", "yaw", "Y")
         if name == "decoupled-unmatched":
             channels = ("X", "Y")
-        elif name == "master-slave":
-            channels = ("yaw", "Y")  # its one slave loop cannot give the baseline's X as well
         for channel in channels:
             assert _crossover(result, channel) == pytest.approx(
                 _crossover(baseline, channel), rel=0.1), (name, channel)
@@ -162,6 +160,17 @@ def test_every_built_in_is_matched_to_the_baseline(measured: dict[str, object]) 
             assert margins.phase_margin_deg >= 35.0, (name, channel)
     unmatched = _crossover(measured["decoupled-unmatched"], "yaw")
     assert unmatched < 0.7 * _crossover(baseline, "yaw")
+
+
+def test_classic_master_slave_cannot_be_matched() -> None:
+    """Its slave's one loop serves X and yaw: yaw over X above 2.7 for any pair of loops."""
+    from gantry_twin.controllers import Bandwidth, MasterSlave
+
+    for x, yaw in ((40.0, 20.0), (60.0, 60.0), (40.0, 10.0)):
+        classic = MasterSlave(TABLE_I, DT, (math.inf,) * 3, Bandwidth(channels=(x, yaw, 40.0)),
+                              share_correction=False)
+        cx, cyaw, _ = crossovers(classic, TABLE_I, DT)
+        assert cyaw / cx > 2.7
 
 
 def test_design_crossovers_predict_the_measured_ones(measured: dict[str, object]) -> None:

@@ -14,8 +14,8 @@ from gantry_twin.controllers import CONTROLLERS
 from gantry_twin.twin.frf import CHANNELS
 from gantry_twin.twin.session import FrfResult
 
-__all__ = ["bode_figure", "cmd_frf", "crossover_table", "margins_markdown", "phase_deg",
-           "print_frf", "stroke_position"]
+__all__ = ["bode_figure", "cmd_frf", "compact_markdown", "crossover_table", "margins_markdown",
+           "phase_deg", "print_frf", "stroke_position"]
 
 _UNITS = {"X": "m/N", "yaw": "rad/(N m)", "Y": "m/N"}
 
@@ -98,6 +98,18 @@ def phase_deg(values: np.ndarray) -> np.ndarray:
     return phase - 360.0 * np.ceil(phase[0] / 360.0)
 
 
+def compact_markdown(results: Sequence[FrfResult]) -> str:
+    """One row per controller: crossover and phase margin per channel, the disk margin."""
+    rows = ["| controller | X: crossover (Hz), PM (°) | yaw | Y | disk margin α |",
+            "| --- | --- | --- | --- | ---: |"]
+    for result in results:
+        a = result.analysis
+        cells = [f"{_cell(a.loops[c].crossover_hz)}, {_cell(a.loops[c].phase_margin_deg)}"
+                 for c in CHANNELS]
+        rows.append(f"| `{a.controller}` | {' | '.join(cells)} | {_cell(a.disk.alpha, 2)} |")
+    return "\n".join(rows) + "\n"
+
+
 def bode_figure(path: str | pathlib.Path, results: Sequence[FrfResult], analytic: np.ndarray
                 ) -> None:
     """Plant (measured against the linear model), coherence and loops per channel, PNG."""
@@ -119,8 +131,9 @@ def bode_figure(path: str | pathlib.Path, results: Sequence[FrfResult], analytic
         for result in results:
             data, name = result.data, result.analysis.controller
             colour = controller_color(name)
+            label = "measured (colour: controller)" if result is results[0] else None
             column[0].semilogx(f, 20 * np.log10(np.abs(data.plant[:, j])), color=colour, lw=0.9,
-                               label=f"measured ({name})")
+                               label=label)
             column[1].semilogx(f, phase_deg(data.plant[:, j]), color=colour, lw=0.9)
             column[2].semilogx(f, data.coherence[:, 1, j], color=colour, lw=0.9)
             loop = data.loops[:, j]
@@ -141,8 +154,8 @@ def bode_figure(path: str | pathlib.Path, results: Sequence[FrfResult], analytic
         column[4].set_xlabel("frequency (Hz)")
         for ax in column:
             ax.grid(alpha=0.3, which="both")
-    axes[0, 0].legend(fontsize=7, loc="lower left")
-    axes[3, 0].legend(fontsize=7, loc="lower left", ncol=2)
+    axes[0, 0].legend(fontsize=7, loc="upper right")
+    axes[3, 2].legend(fontsize=7, loc="upper right", ncol=2)
     fig.suptitle(f"Plant and loops measured on the twin at Y = {first.y:g} m "
                  "(loops: one broken at the plant input, the others closed)")
     fig.tight_layout()
@@ -190,11 +203,12 @@ def cmd_frf(args: argparse.Namespace) -> int:
     if args.png is not None:
         bode_figure(args.png, results, analytic)
     if args.markdown is not None:
-        pathlib.Path(args.markdown).write_text(margins_markdown(results))
+        pathlib.Path(args.markdown).write_text(compact_markdown(results) + "\n"
+                                               + margins_markdown(results))
     if args.rrd is not None:
         from gantry_twin.twin.viewing.bode import write_frf_recording
 
-        write_frf_recording(args.rrd, results, analytic, margins_markdown(results))
+        write_frf_recording(args.rrd, results, analytic, compact_markdown(results))
     return 0
 
 
