@@ -224,7 +224,7 @@ def test_spawn_says_so_when_the_viewer_exits_at_once(tmp_path: pathlib.Path,
 
 
 def test_progress_is_a_few_plain_lines_into_a_pipe(capfd: pytest.CaptureFixture[str]) -> None:
-    from gantry_twin.twin.app.cli_support import with_progress
+    from gantry_twin.twin.app.progress import with_progress
 
     with_progress(9, "experiments", "run", lambda done: [done(f"run {i}") for i in range(9)])
     err = capfd.readouterr().err

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
-from gantry_twin.models.realism import EXACT, PHENOMENA, Realism, parse_realism
+from gantry_twin.models.realism import EXACT, PHENOMENA, parse_realism
 
 from . import tables
 
@@ -28,16 +28,14 @@ __all__ = [
     "controller_list",
     "controller_name",
     "deliver_recording",
-    "experiments_with_progress",
-    "identify_with_progress",
     "machine_params",
     "positive_float",
+    "positive_int",
     "realism_options",
     "report_faults",
     "series_path",
     "supervision_options",
     "sysid_rows",
-    "with_progress",
     "write_json",
     "write_partial_campaign",
     "write_rrd",
@@ -64,6 +62,16 @@ def positive_float(text: str) -> float:
 
 PHYSICS_STEP_S = 1e-4
 """The twin's physics timestep (models/gantry.xml): control periods are whole multiples."""
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text!r}")
+    return value
 
 
 def control_rate(text: str) -> float:
@@ -326,57 +334,6 @@ def believed_params(args: argparse.Namespace) -> GantryParameters | None:
 
 VIEWER_GRACE_S = 2.0
 """How long the viewer must keep running after --spawn to count as started, s."""
-
-
-def with_progress(total: int, description: str, unit: str, work: Any) -> Any:
-    """Runs ``work(progress)`` under a progress bar on stderr; ``progress(name)`` ticks it.
-
-    On a terminal, a tqdm bar; into a file or a pipe, a plain line at each quarter.
-    """
-    from tqdm import tqdm
-
-    if not sys.stderr.isatty():
-        count = [0]
-        marks = {max(1, round(total * q / 4)) for q in (1, 2, 3, 4)}
-
-        def line(name: str) -> None:
-            count[0] += 1
-            if count[0] in marks:
-                print(f"{description}: {count[0]}/{total} {unit}s done ({name})",
-                      file=sys.stderr)
-
-        return work(line)
-
-    with tqdm(total=total, desc=description, unit=unit, file=sys.stderr, leave=True) as bar:
-        def done(name: str) -> None:
-            bar.set_postfix_str(name)
-            bar.update()
-
-        return work(done)
-
-
-def identify_with_progress(params: GantryParameters, realism: Realism = EXACT,
-                           seed: int | None = None) -> Any:
-    """Runs the campaign with a progress bar on stderr."""
-    from gantry_twin.identification import EXPERIMENTS, Bench, run_campaign
-    from gantry_twin.twin.machine import GantryTwin
-
-    # Noisy encoders: fit 2 ms means (20 ticks), as an engineer filters such data.
-    interval = 1 if realism.encoder is None else 20
-    bench = Bench(GantryTwin(params, realism=realism, seed=seed), params.L_b, params.L_h,
-                  interval=interval)
-    return with_progress(len(EXPERIMENTS), "identification", "experiment",
-                          lambda done: run_campaign(bench, progress=done))
-
-
-def experiments_with_progress(params: GantryParameters,
-                              model: GantryParameters | None = None, **machine: Any) -> Any:
-    """The paper's three experiments with every controller, under a progress bar."""
-    from .paper import CLAIMS, built_ins, run_experiments
-
-    total = len({claim.scenario for claim in CLAIMS}) * len(built_ins())
-    return with_progress(total, "experiments", "run",
-                          lambda done: run_experiments(params, model, progress=done, **machine))
 
 
 def sysid_rows(params: GantryParameters, campaign: Any) -> dict[str, Any]:

@@ -21,8 +21,6 @@ from .cli_support import (
     believed_params,
     check_outputs,
     deliver_recording,
-    experiments_with_progress,
-    identify_with_progress,
     machine_params,
     realism_options,
     report_faults,
@@ -34,6 +32,7 @@ from .cli_support import (
     write_series_files,
 )
 from .frequency import measured_crossovers, print_crossovers
+from .progress import experiments_with_progress, identify_with_progress
 
 __all__ = [
     "cmd_bench",
