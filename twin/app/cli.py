@@ -20,7 +20,7 @@ from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.twin.scenarios import MAX_DURATION_S
 from gantry_twin.twin.series import SERIES_FORMATS
 
-from . import commands, frequency
+from . import commands, frequency, studies
 from .cli_support import (
     EXIT_BAD_INPUT,
     InputError,
@@ -30,6 +30,7 @@ from .cli_support import (
     controller_list,
     controller_name,
     positive_float,
+    positive_int,
     series_path,
 )
 from .frequency import stroke_position
@@ -103,6 +104,22 @@ def _add_frf_switch(parser: argparse.ArgumentParser) -> None:
                         help="skip measuring each controller's crossovers (about 2 s each)")
 
 
+def _add_sweep(sub: Any) -> None:
+    sweep = _command(sub, "sweep", "run studies (TOML) on Dask: distributions, not single runs",
+                     studies.cmd_sweep, machine=False)
+    sweep.add_argument("studies", nargs="+", metavar="STUDY.toml",
+                       help="study files (several: each into OUT/NAME)")
+    sweep.add_argument("--out", required=True, metavar="DIR",
+                       help="results folder; rerun into it to finish what is missing")
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=positive_int, metavar="N",
+                       help="local worker processes, one thread each (default: the cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="an existing Dask scheduler, tcp://HOST:PORT")
+    sweep.add_argument("--dashboard", action="store_true",
+                       help="serve the local cluster's Dask dashboard on :8787")
+
+
 def _add_frf(sub: Any) -> None:
     frf = _command(sub, "frf", "plant and loops measured in the frequency domain",
                    frequency.cmd_frf, model=True, json_help="write modes, loops and margins")
@@ -159,6 +176,7 @@ def _parser() -> _Parser:
     add_realism_options(paper)
     _add_frf_switch(paper)
     _add_frf(sub)
+    _add_sweep(sub)
     _add_rate(_command(sub, "gains", "every controller's gains and their design rule",
                        commands.cmd_gains))
 

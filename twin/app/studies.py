@@ -1,0 +1,174 @@
+"""``gantry-twin sweep``: studies on Dask, their summary tables and figures."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import pathlib
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from gantry_twin.twin.study import Study
+
+__all__ = ["KEY_METRICS", "cmd_sweep", "summary_markdown", "write_figures"]
+
+KEY_METRICS = {"point_to_point": ("peak_tracking_error_m", "peak_sync_error_m",
+                                  "settling_from_start_s"),
+               "ballbar": ("max_radius_error_m", "mean_radius_error_m")}
+"""The metrics a study's figures and markdown show, by scenario kind."""
+_LABELS = {"peak_tracking_error_m": ("peak tracking error", "µm", 1e6),
+           "peak_sync_error_m": ("peak synchronisation error", "µm", 1e6),
+           "settling_from_start_s": ("move and settle time", "ms", 1e3),
+           "max_radius_error_m": ("ballbar max radius error", "µm", 1e6),
+           "mean_radius_error_m": ("ballbar mean radius error", "µm", 1e6)}
+
+
+def _kinds(rows: Sequence[dict[str, Any]]) -> dict[str, str]:
+    return {r["scenario"]: "ballbar" if "max_radius_error_m" in r else "point_to_point"
+            for r in rows if r.get("status") == "ok"}
+
+
+def summary_markdown(study: Study, summary: dict[str, Any], rows: Sequence[dict[str, Any]]
+                     ) -> str:
+    """Median [5 %, 95 %] per scenario, key metric and controller; reductions against the
+    baseline with the fraction of cases won."""
+    kinds = _kinds(rows)
+    lines = [f"### Study `{study.name}`: {len(study.cases)} cases, "
+             f"{len(study.controllers)} controllers (baseline `{summary['baseline']}`)\n"]
+    for scenario, entry in summary["scenarios"].items():
+        metrics = [m for m in KEY_METRICS[kinds.get(scenario, "point_to_point")]
+                   if m in entry["metrics"]]
+        header = " | ".join(_LABELS[m][0] + f" ({_LABELS[m][1]})" for m in metrics)
+        lines += [f"`{scenario}`, median [5 %, 95 %] over the cases; against the baseline: "
+                  "median reduction, and the share of cases it wins:\n",
+                  f"| controller | {header} |", "| --- |" + " --- |" * len(metrics)]
+        for name in study.controllers:
+            cells = [_cell(entry["metrics"][m].get(name, {}), m) for m in metrics]
+            failed = entry["not_ok"].get(name, 0)
+            label = f"`{name}`" + (f" ({failed} not ok)" if failed else "")
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines) + "\n"
+
+
+def _cell(stats: dict[str, Any], metric: str) -> str:
+    if not stats.get("n"):
+        return "n/a"
+    scale = _LABELS[metric][2]
+    text = (f"{_num(stats['median'] * scale)} [{_num(stats['q05'] * scale)}, "
+            f"{_num(stats['q95'] * scale)}]")
+    if "reduction" in stats:
+        text += (f"; {stats['reduction']['median']:+.0%}, wins "
+                 f"{stats['beats_baseline']:.0%}")
+    return text
+
+
+def _num(value: float) -> str:
+    return f"{value:.3g}"
+
+
+def write_figures(study: Study, rows: Sequence[dict[str, Any]], folder: pathlib.Path
+                  ) -> list[pathlib.Path]:
+    """Box plots per controller and reduction against each varied symbol, PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from gantry_twin.twin.viewing.palette import controller_color
+
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    ok = [r for r in rows if r.get("status") == "ok"]
+    for scenario, kind in _kinds(rows).items():
+        for metric in KEY_METRICS[kind]:
+            label, unit, scale = _LABELS[metric]
+            data = [[r[metric] * scale for r in ok if r["scenario"] == scenario
+                     and r["controller"] == c and r.get(metric) is not None]
+                    for c in study.controllers]
+            if not any(data):
+                continue
+            fig, ax = plt.subplots(figsize=(1.2 + 1.1 * len(data), 4))
+            parts = ax.boxplot([d or [math.nan] for d in data], showfliers=True)
+            for box, name in zip(parts["boxes"], study.controllers, strict=True):
+                box.set_color(controller_color(name))
+            ax.set_xticks(range(1, len(data) + 1), study.controllers, rotation=30, ha="right")
+            ax.set_yscale("log")
+            ax.set_ylabel(f"{label} ({unit})")
+            ax.set_title(f"{study.name}: {scenario}", fontsize=10)
+            ax.grid(alpha=0.3, which="both")
+            fig.tight_layout()
+            path = folder / f"{scenario}_{metric}_box.png"
+            fig.savefig(path, dpi=100)
+            plt.close(fig)
+            written.append(path)
+            written += _reduction_figures(study, ok, scenario, metric, folder, plt)
+    return written
+
+
+def _reduction_figures(study: Study, ok: Sequence[dict[str, Any]], scenario: str, metric: str,
+                       folder: pathlib.Path, plt: Any) -> list[pathlib.Path]:
+    from gantry_twin.twin.viewing.palette import controller_color
+
+    baseline = study.controllers[0]
+    base = {r["case"]: r[metric] for r in ok if r["scenario"] == scenario
+            and r["controller"] == baseline and r.get(metric)}
+    written = []
+    varied = [f"model.{s}" for s in study.model_symbols] + [f"true.{s}" for s in study.true_symbols]
+    for column in varied:
+        kind, symbol = column.split(".")
+        nominal = getattr(study.params, symbol)
+        fig, ax = plt.subplots(figsize=(6, 3.6))
+        for name in study.controllers[1:]:
+            points = sorted((r[column] / nominal - 1.0, 1.0 - r[metric] / base[r["case"]])
+                            for r in ok if r["scenario"] == scenario and r["controller"] == name
+                            and r.get(metric) is not None and r["case"] in base)
+            if points:
+                x, y = np.array(points).T
+                ax.plot(100 * x, 100 * y, "o", ms=3, color=controller_color(name), label=name)
+        ax.axhline(0.0, color="grey", lw=0.7)
+        ax.set_xlabel(f"{'model' if kind == 'model' else 'machine'} {symbol} error (%)")
+        ax.set_ylabel(f"reduction vs {baseline} (%)")
+        ax.set_title(f"{_LABELS[metric][0]}, {scenario}", fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        path = folder / f"{scenario}_{metric}_vs_{column}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from gantry_twin.twin.study import load_study
+    from gantry_twin.twin.sweep import run_sweep, summarise
+
+    from .progress import with_progress
+
+    studies = [load_study(path) for path in args.studies]
+    names = [s.name for s in studies]
+    if len(set(names)) != len(names):
+        raise ValueError("two study files share a name: each gets the folder OUT/NAME")
+    out = pathlib.Path(args.out)
+    markdown = []
+    for study in studies:
+        folder = out / study.name if len(studies) > 1 else out
+        print(f"study {study.name}: {len(study.cases)} cases x {len(study.controllers)} "
+              f"controllers into {folder}", flush=True)
+        rows = with_progress(len(study.cases), study.name, "case", lambda done, s=study, f=folder:
+                             run_sweep(s, f, workers=args.workers, scheduler=args.scheduler,
+                                       dashboard=args.dashboard, progress=done))
+        text = summary_markdown(study, summarise(study, rows), rows)
+        (folder / "summary.md").write_text(text)
+        write_figures(study, rows, folder / "figures")
+        markdown.append(text)
+        bad = sum(1 for r in rows if r.get("status") != "ok")
+        print(f"  {len(rows)} rows ({bad} not ok): {folder / 'results.parquet'}, "
+              f"{folder / 'summary.json'}, {folder / 'summary.md'}")
+    if len(studies) > 1:
+        (out / "summary.md").write_text("\n".join(markdown))
+    print("\n" + "\n".join(markdown))
+    return 0
