@@ -32,8 +32,9 @@ from .kit import CHANNELS, Bandwidth
 
 __all__ = ["PREDICTION_PERIOD_S", "Prediction", "crossovers", "match", "predict"]
 
-PREDICTION_PERIOD_S = 0.25
-"""Period of the offline multisine, s: lines every 4 Hz from 4 to 500 Hz."""
+PREDICTION_PERIOD_S = 0.1
+"""Period of the offline multisine, s: lines every 10 Hz from 10 to 500 Hz (the crossover is
+interpolated between them by python-control's FRD spline, to 0.1 %)."""
 _F_MAX_HZ = 500.0
 _AMPLITUDE = (1e-7, 1e-7, 1e-7)  # m, rad, m: far below any saturation
 _TOLERANCE = 0.005

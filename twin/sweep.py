@@ -88,9 +88,16 @@ def _client(workers: int | None, scheduler: str | None, dashboard: bool) -> Iter
 
 
 def _quiet() -> None:
-    """distributed configures its loggers at INFO on import: keep the sweep's output its own
-    (here, and in the worker processes, which read the environment when they start)."""
+    """Quiet, lean workers: distributed configures its loggers at INFO on import (here, and
+    in the worker processes, which read the environment when they start)."""
     os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "warning")
+    # The workers' statistical profiler samples every thread's stack every 10 ms: on a
+    # task that is pure Python in MuJoCo's callback that costs a fifth of its time.
+    os.environ.setdefault("DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED", "False")
+    # The event loop's 20 ms tick and 0.5 s system monitor take the GIL from the task
+    # thread; a case lasts seconds, so coarser housekeeping loses nothing.
+    os.environ.setdefault("DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL", "1s")
+    os.environ.setdefault("DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL", "2s")
     for name in list(logging.root.manager.loggerDict):
         if name == "distributed" or name.startswith("distributed."):
             logging.getLogger(name).setLevel(logging.WARNING)

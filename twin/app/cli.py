@@ -208,6 +208,11 @@ def _parser() -> _Parser:
     bench.add_argument("--controller", default="independent", type=controller_name,
                        metavar="NAME", help=_CONTROLLER_HELP + " (default independent)")
     _add_rate(bench)
+    bench.add_argument("--study", action="store_true",
+                       help="time a two-dozen-run study instead: in-process, 1 and N Dask "
+                            "workers")
+    bench.add_argument("--workers", type=positive_int, metavar="N",
+                       help="workers of --study's local cluster (default: the cores)")
     _add_viewer(_command(sub, "demo", "the main job on the built-in twin", commands.cmd_demo,
                          machine=False), default="demo.rrd")
     return parser

@@ -269,6 +269,14 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from .bench import run_bench
 
+    if args.study:
+        from .study_bench import run_study_bench
+
+        result = run_study_bench(args.workers)
+        tables.print_study_bench(result)
+        if args.json is not None:
+            write_json(args.json, result)
+        return 0
     result = run_bench(repeats=args.repeats, control_rate_hz=args.control_rate,
                        controller=args.controller)
     tables.print_bench(result)

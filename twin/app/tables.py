@@ -204,6 +204,22 @@ def print_bench(result: dict[str, Any]) -> None:
     ])
 
 
+def print_study_bench(result: dict[str, Any]) -> None:
+    """``gantry-twin bench --study``."""
+    n = result["workers"]
+    print_table([
+        ("study", f"{result['cases']} cases, {result['runs']} runs (p2p-sync)"),
+        ("Dask, 1 worker", f"{result['one_worker_cases_per_s']:.2f} cases/s"),
+        (f"Dask, {n} workers", f"{result['n_workers_cases_per_s']:.2f} cases/s"),
+        (f"{n} workers over 1", f"{result['speedup_n_over_1']:.2f}x (target >= 1.5x on 2 cores)"),
+        ("Dask task against in-process, per case",
+         f"{100 * result['dask_overhead_per_case']:+.1f} % median (target < 10 %), "
+         + " to ".join(f"{100 * r:+.1f} %" for r in result["dask_overhead_per_case_range"])),
+        ("cluster start-up", ", ".join(f"{k} worker(s) {v:.1f} s"
+                                       for k, v in result["cluster_startup_s"].items())),
+    ])
+
+
 def _relative(value: float | None) -> str:
     return "n/a" if value is None else f"{100.0 * value:+.3f} %"
 
