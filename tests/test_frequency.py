@@ -17,7 +17,7 @@ from gantry_twin.models.linear import damping_matrix, plant
 from gantry_twin.models.realism import parse_realism
 from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.frf import Excitation, FrfData, multisine
-from gantry_twin.twin.loops import disk_margin, loop_margins, rigid_fit
+from gantry_twin.twin.loops import FIT_DOUBTFUL, disk_margin, loop_margins, rigid_fit
 from gantry_twin.twin.session import measure_loops
 
 DT = 1e-4
@@ -127,6 +127,7 @@ def test_measured_yaw_mode_is_the_analytic_one(machine: str, y: float) -> None:
     assert yaw.damping_ratio == pytest.approx(yaw.analytic_damping_ratio, rel=0.05)
     assert result.analysis.coherence_min > 0.99
     assert result.analysis.checks["x_speed_min_over_bias"] > 0.2  # X never reversed
+    assert yaw.fit_residual < 0.1 * FIT_DOUBTFUL
 
 
 def test_base_mode_appears_in_the_measured_plant() -> None:
@@ -137,6 +138,12 @@ def test_base_mode_appears_in_the_measured_plant() -> None:
     assert found["base"].measured_hz == pytest.approx(realism.base.frequency_hz, rel=0.03)
     exact = measure_loops("independent")
     assert [m.name for m in exact.analysis.modes] == ["yaw"]
+
+
+def test_detent_forces_make_the_yaw_fit_doubtful() -> None:
+    """Detent forces along the stroke disturb the lowest lines: the fit says so."""
+    result = measure_loops("independent", realism=parse_realism("cogging"), seed=1)
+    assert result.analysis.modes[0].fit_residual > FIT_DOUBTFUL
 
 
 def test_baseline_meets_the_specification(measured: dict[str, object]) -> None:

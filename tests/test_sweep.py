@@ -277,3 +277,36 @@ def test_sweep_cli_writes_summary_and_figures(small: tuple, capsys: pytest.Captu
     figures = sorted(p.name for p in (out / "figures").iterdir())
     assert "p2p-sync_peak_sync_error_m_box.png" in figures
     assert "p2p-sync_peak_sync_error_m_vs_model.m_h.png" in figures
+
+
+def test_ctrl_c_keeps_the_finished_cases_and_a_rerun_finishes(tmp_path: pathlib.Path) -> None:
+    import os
+    import signal
+
+    path = _study(tmp_path, '''name = "long"
+scenarios = ["p2p-sync"]
+controllers = ["independent"]
+[model]
+m_h = [-0.4, -0.3, -0.2, -0.1, 0.1, 0.2, 0.3, 0.4]
+''')
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "gantry_twin.twin.app.cli", "sweep", str(path), "--out",
+               str(out), "--workers", "1"]
+    env = {**os.environ, "MUJOCO_GL": "disable"}
+    process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    cases = out / "cases"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (cases.exists() and any(cases.glob("*.json"))):
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    kept = len(list(cases.glob("*.json")))
+    assert 1 <= kept < 8
+    rows = json.loads((cases / next(cases.glob("*.json")).name).read_text())
+    assert all(r["status"] == "ok" for r in rows)  # no case recorded as failed by the Ctrl-C
+    again = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert len(list(cases.glob("*.json"))) == 8

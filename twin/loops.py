@@ -32,14 +32,17 @@ from gantry_twin.models.realism import Realism
 
 from .frf import CHANNELS, FrfData
 
-__all__ = ["RIGID_FIT_HZ", "DiskMargin", "FrfAnalysis", "LoopMargins", "Mode", "analyse",
-           "analytic_plant",
-           "disk_margin", "loop_margins", "modes"]
+__all__ = ["FIT_DOUBTFUL", "RIGID_FIT_HZ", "DiskMargin", "FrfAnalysis", "LoopMargins", "Mode",
+           "analyse", "analytic_plant", "disk_margin", "fit_residual", "loop_margins", "modes",
+           "rigid_fit"]
 
 RIGID_FIT_HZ = 20.0
 """Upper end of the band the rigid-body (M, C, K) fit uses, Hz: well below the
 loops' crossovers and the base mode, well above the yaw mode."""
 _PEAK_DB = 3.0
+FIT_DOUBTFUL = 0.05
+"""Rigid-fit residual above which the yaw mode is reported as doubtful (detent forces
+and friction ripple along the stroke disturb the lowest lines)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,6 +54,9 @@ class Mode:
     analytic_hz: float | None
     damping_ratio: float
     analytic_damping_ratio: float | None = None
+    fit_residual: float | None = None
+    """RMS misfit of the rigid-body fit over the stiffness's size (yaw mode): above
+    FIT_DOUBTFUL the low frequencies carry what the fit has no term for."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,6 +112,17 @@ def rigid_fit(data: FrfData, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndar
     return tuple((x + x.T) / 2.0 for x in (m, c, k))  # type: ignore[return-value]
 
 
+def fit_residual(data: FrfData, dt: float, fit: tuple[np.ndarray, np.ndarray, np.ndarray]
+                 ) -> float:
+    """RMS of (measured - fitted) dynamic stiffness over the RMS measured one, fit band."""
+    m, c, k = fit
+    band = data.frequency_hz <= RIGID_FIT_HZ
+    omega = 2.0 * math.pi * data.frequency_hz[band]
+    measured = np.linalg.inv(_zoh_corrected(data, dt)[band])
+    fitted = k[None] - omega[:, None, None] ** 2 * m[None] + 1j * omega[:, None, None] * c[None]
+    return float(np.sqrt(np.mean(np.abs(measured - fitted) ** 2) / np.mean(np.abs(measured) ** 2)))
+
+
 def _oscillatory(m: np.ndarray, c: np.ndarray, k: np.ndarray) -> tuple[float, float]:
     """(natural frequency Hz, damping ratio) of the one complex eigenvalue pair."""
     inverse = np.linalg.inv(m)
@@ -128,7 +145,8 @@ def modes(data: FrfData, params: GantryParameters, dt: float, realism: Realism |
     _, analytic_zeta = _oscillatory(mass_matrix(params, data.y)[keep],
                                     damping_matrix(params)[keep], stiffness_matrix(params)[keep])
     analytic_hz = yaw_natural_frequency(params, data.y) / (2.0 * math.pi)
-    found = [Mode("yaw", measured, analytic_hz, zeta, analytic_zeta)]
+    residual = fit_residual(data, dt, (m, c, k))
+    found = [Mode("yaw", measured, analytic_hz, zeta, analytic_zeta, residual)]
     base = None if realism is None or realism.base is None else realism.base.frequency_hz
     for hz, ratio in _extra_resonances(data, m, c, k, dt):
         near_base = base is not None and abs(hz - base) < 0.2 * base

@@ -143,6 +143,8 @@ def _compute(study: Study, todo: Sequence[Case], out: pathlib.Path, workers: int
                 try:
                     rows = future.result()
                 except Exception as error:  # the worker died for good, or the task could not run
+                    if interrupt.received() is not None:
+                        break  # Ctrl-C reaches the workers too: a lost case, not a failed one
                     rows = _failed(study, case, error)
                 _write_case(out, case, rows)
                 if progress is not None:

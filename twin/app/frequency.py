@@ -54,12 +54,18 @@ def crossover_table(results: Sequence[FrfResult]) -> list[str]:
 
 def print_frf(results: Sequence[FrfResult]) -> None:
     """Modes, loops and disk margins of every measured controller, within 100 columns."""
+    from gantry_twin.twin.loops import FIT_DOUBTFUL
+
     first = results[0].analysis
     print(f"plant at Y = {first.y:g} m (measured with {first.controller}):")
     for mode in first.modes:
         analytic = "" if mode.analytic_hz is None else f", model {mode.analytic_hz:.3f} Hz"
+        doubt = ""
+        if mode.fit_residual is not None and mode.fit_residual > FIT_DOUBTFUL:
+            doubt = (f" (doubtful: the rigid-body fit misses {mode.fit_residual:.0%} below "
+                     "20 Hz, e.g. detent forces and friction along the stroke)")
         print(f"  {mode.name} mode {mode.measured_hz:.3f} Hz{analytic}, damping ratio "
-              f"{mode.damping_ratio:.3f}")
+              f"{mode.damping_ratio:.3f}{doubt}")
     print("\nloops (one broken at the plant input, the others closed; design: predicted on "
           "the linear model):")
     for line in crossover_table(results):

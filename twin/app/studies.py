@@ -12,7 +12,7 @@ import numpy as np
 
 from gantry_twin.twin.study import Study
 
-__all__ = ["KEY_METRICS", "cmd_sweep", "summary_markdown", "write_figures"]
+__all__ = ["KEY_METRICS", "claims_markdown", "cmd_sweep", "summary_markdown", "write_figures"]
 
 KEY_METRICS = {"point_to_point": ("peak_tracking_error_m", "peak_sync_error_m",
                                   "settling_from_start_s"),
@@ -50,6 +50,42 @@ def summary_markdown(study: Study, summary: dict[str, Any], rows: Sequence[dict[
             label = f"`{name}`" + (f" ({failed} not ok)" if failed else "")
             lines.append(f"| {label} | " + " | ".join(cells) + " |")
         lines.append("")
+    return "\n".join(lines) + "\n"
+
+
+def claims_markdown(study: Study, rows: Sequence[dict[str, Any]],
+                    candidate: str = "decoupled") -> str:
+    """The paper's claims over the study's cases: ``candidate``'s reduction against the
+    baseline, median [5 %, 95 %], and the share of cases in which it meets the claim."""
+    from .paper import CLAIMS
+
+    if candidate not in study.controllers:
+        return ""
+    baseline = study.controllers[0]
+    value = {(r["case"], r["controller"]): r for r in rows if r.get("status") == "ok"}
+    scenarios = {r["scenario"] for r in rows}
+    lines = [f"The paper's claims over the cases of `{study.name}` ({candidate} against "
+             f"{baseline}):\n", "| claim | paper | reduction, median [5 %, 95 %] | "
+             "cases meeting it |", "| --- | --- | --- | --- |"]
+    for claim in CLAIMS:
+        if claim.scenario not in scenarios:
+            continue
+        reductions = []
+        for case in {r["case"] for r in rows if r["scenario"] == claim.scenario}:
+            ours, base = value.get((case, candidate)), value.get((case, baseline))
+            if ours is None or base is None:
+                continue
+            a, b = ours.get(claim.metric), base.get(claim.metric)
+            if a is not None and b:
+                reductions.append(1.0 - a / b)
+        if not reductions:
+            lines.append(f"| {claim.label} | {claim.paper} | n/a | n/a |")
+            continue
+        r = np.array(reductions)
+        met = np.mean(r > claim.target) if claim.target > 0 else np.mean(r > 0)
+        lines.append(f"| {claim.label} | {claim.paper} | {np.median(r):+.1%} "
+                     f"[{np.quantile(r, 0.05):+.1%}, {np.quantile(r, 0.95):+.1%}] | "
+                     f"{met:.0%} of {len(r)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -96,6 +132,10 @@ def write_figures(study: Study, rows: Sequence[dict[str, Any]], folder: pathlib.
                 box.set_color(controller_color(name))
             ax.set_xticks(range(1, len(data) + 1), study.controllers, rotation=30, ha="right")
             ax.set_yscale("log")
+            plain = matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}")
+            ax.yaxis.set_major_formatter(plain)
+            ax.yaxis.set_minor_formatter(plain if _decades(data) < 1.5 else
+                                         matplotlib.ticker.NullFormatter())
             ax.set_ylabel(f"{label} ({unit})")
             ax.set_title(f"{study.name}: {scenario}", fontsize=10)
             ax.grid(alpha=0.3, which="both")
@@ -108,6 +148,12 @@ def write_figures(study: Study, rows: Sequence[dict[str, Any]], folder: pathlib.
     return written
 
 
+def _decades(data: Sequence[Sequence[float]]) -> float:
+    """Decades the values span (positive ones): minor tick labels only on short spans."""
+    values = [v for d in data for v in d if v > 0.0]
+    return math.log10(max(values) / min(values)) if values else 0.0
+
+
 def _reduction_figures(study: Study, ok: Sequence[dict[str, Any]], scenario: str, metric: str,
                        folder: pathlib.Path, plt: Any) -> list[pathlib.Path]:
     from gantry_twin.twin.viewing.palette import controller_color
@@ -117,29 +163,42 @@ def _reduction_figures(study: Study, ok: Sequence[dict[str, Any]], scenario: str
             and r["controller"] == baseline and r.get(metric)}
     written = []
     varied = [f"model.{s}" for s in study.model_symbols] + [f"true.{s}" for s in study.true_symbols]
+    one_at_a_time = study.source.get("grid") == "one-at-a-time"
     for column in varied:
         kind, symbol = column.split(".")
         nominal = getattr(study.params, symbol)
+        others = [c for c in varied if c != column]
         fig, ax = plt.subplots(figsize=(6, 3.6))
         for name in study.controllers[1:]:
             points = sorted((r[column] / nominal - 1.0, 1.0 - r[metric] / base[r["case"]])
                             for r in ok if r["scenario"] == scenario and r["controller"] == name
-                            and r.get(metric) is not None and r["case"] in base)
+                            and r.get(metric) is not None and r["case"] in base
+                            and not (one_at_a_time and _varied(study, r, others)))
             if points:
                 x, y = np.array(points).T
-                ax.plot(100 * x, 100 * y, "o", ms=3, color=controller_color(name), label=name)
+                ax.plot(100 * x, 100 * y, "o-" if one_at_a_time else "o", ms=3, lw=0.8,
+                        color=controller_color(name), label=name)
         ax.axhline(0.0, color="grey", lw=0.7)
         ax.set_xlabel(f"{'model' if kind == 'model' else 'machine'} {symbol} error (%)")
         ax.set_ylabel(f"reduction vs {baseline} (%)")
-        ax.set_title(f"{_LABELS[metric][0]}, {scenario}", fontsize=10)
+        ax.set_title(f"{_LABELS[metric][0]}: {study.name}, {scenario}", fontsize=10)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="best")
         fig.tight_layout()
         path = folder / f"{scenario}_{metric}_vs_{column}.png"
         fig.savefig(path, dpi=100)
         plt.close(fig)
         written.append(path)
     return written
+
+
+def _varied(study: Study, row: dict[str, Any], columns: Sequence[str]) -> bool:
+    """True when ``row`` has any of ``columns`` away from its nominal value."""
+    for column in columns:
+        nominal = getattr(study.params, column.split(".")[1])
+        if abs(row[column] / nominal - 1.0) > 1e-12:
+            return True
+    return False
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -162,6 +221,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                              run_sweep(s, f, workers=args.workers, scheduler=args.scheduler,
                                        dashboard=args.dashboard, progress=done))
         text = summary_markdown(study, summarise(study, rows), rows)
+        text += "\n" + claims_markdown(study, rows)
         (folder / "summary.md").write_text(text)
         write_figures(study, rows, folder / "figures")
         markdown.append(text)
