@@ -6,6 +6,7 @@ import dataclasses
 from typing import Any
 
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller, make_controller
+from gantry_twin.controllers.compensation import Compensated, Compensation
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
@@ -62,7 +63,8 @@ def run_scenario(scenario: Scenario, controller: str | Controller = "independent
                  bandwidth: Bandwidth = DEFAULT_BANDWIDTH, realism: Realism = EXACT,
                  seed: int | None = None, limits: Limits | None = DEFAULT_LIMITS,
                  injection: Injection | None = None,
-                 max_duration: float = MAX_DURATION_S) -> RunResult:
+                 max_duration: float = MAX_DURATION_S,
+                 compensation: Compensation | None = None) -> RunResult:
     """Runs ``scenario`` on the twin built from ``params``, supervised.
 
     Args:
@@ -78,6 +80,7 @@ def run_scenario(scenario: Scenario, controller: str | Controller = "independent
         (drawn and recorded when None and realism is on).
       limits: supervision limits (None: unsupervised). injection: a fault to inject.
       max_duration: longest scenario run, s; refused before anything is allocated.
+      compensation: detent and friction maps fed forward to the controller.
     """
     bound = scenario.duration_bound()
     if not bound <= max_duration:
@@ -87,6 +90,8 @@ def run_scenario(scenario: Scenario, controller: str | Controller = "independent
     if isinstance(controller, str):
         controller = make_controller(controller, model_params or params,
                                      1.0 / control_rate_hz, twin.force_limits, bandwidth)
+    if compensation is not None:
+        controller = Compensated(controller, compensation, model_params or params)
     reference = scenario.reference(control_rate_hz)
     if injection is not None and injection.time > reference.time[-1]:
         raise ValueError(f"--inject {injection.name}@{injection.time:g}: after the scenario's "
@@ -118,7 +123,8 @@ def measure_loops(controller: str | Controller = "independent", *,
                   control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
                   bandwidth: Bandwidth = DEFAULT_BANDWIDTH, realism: Realism = EXACT,
                   seed: int | None = None,
-                  excitation: Excitation = DEFAULT_EXCITATION) -> FrfResult:
+                  excitation: Excitation = DEFAULT_EXCITATION,
+                  compensation: Compensation | None = None) -> FrfResult:
     """Measures plant and loops of ``controller`` on the twin with the payload at ``y`` (m).
 
     Arguments as :func:`run_scenario`'s; the design crossovers are those the
@@ -134,6 +140,8 @@ def measure_loops(controller: str | Controller = "independent", *,
     if isinstance(controller, str):
         controller = make_controller(controller, believed, dt, twin.force_limits, bandwidth)
     design = crossovers(controller, believed, dt, y)
+    if compensation is not None:
+        controller = Compensated(controller, compensation, believed)
     data = measure_frf(twin, controller, y, excitation, control_rate_hz)
     if data.fault is not None:
         raise FrfRunError(data.fault)

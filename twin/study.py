@@ -11,6 +11,8 @@ A study is a TOML file (validated like every input; paths relative to it)::
     phases = "seeded"                             # optional: detent and friction
                                                   # phases drawn from each seed
     grid = "one-at-a-time"                        # optional, default "full"
+    compensation = "maps.toml"                    # optional: detent and friction maps
+                                                  # fed forward to every controller
 
     [model]   # what the controllers believe: relative errors on the nominal values
     m_h = [-0.3, 0.0, 0.3]
@@ -45,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from gantry_twin.controllers import check_controller
+from gantry_twin.controllers.compensation import Compensation, load_compensation
 from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
 from gantry_twin.models.realism import EXACT, Realism, parse_realism
 from gantry_twin.models.validation import check_keys, check_number, read_toml
@@ -54,7 +57,7 @@ from .scenarios import Scenario, get_scenario
 __all__ = ["Case", "Study", "StudyFileError", "load_study", "run_case"]
 
 _KEYS = ("name", "scenarios", "controllers", "params", "realism", "seeds", "phases", "grid",
-         "model", "true", "sample")
+         "compensation", "model", "true", "sample")
 _REQUIRED = ("name", "scenarios", "controllers")
 _SYMBOLS = tuple(TABLE_I.as_dict())
 
@@ -89,6 +92,7 @@ class Study:
     model_symbols: tuple[str, ...]
     true_symbols: tuple[str, ...]
     source: dict[str, Any]
+    compensation: Compensation | None = None
 
     @property
     def digest(self) -> str:
@@ -246,10 +250,14 @@ def _parse(values: dict[str, Any], folder: pathlib.Path) -> Study:
     study_cases = []
     for scenario, seed, (m, t) in itertools.product(scenarios, seeds, points):
         study_cases.append(Case(len(study_cases), scenario, seed, m, t))
+    compensation = None if "compensation" not in values else load_compensation(
+        folder / _string("compensation", values["compensation"]))
     source = {**values, "params": params.as_dict(), "realism": realism.as_dict(),
-              "scenarios": [s.__repr__() for s in loaded], "controllers": list(controllers)}
+              "scenarios": [s.__repr__() for s in loaded], "controllers": list(controllers),
+              "compensation": None if compensation is None else compensation.as_dict()}
     study = Study(name, scenarios, controllers, params, realism, seeds, phases == "seeded",
-                  tuple(study_cases), _symbols(points, 0), _symbols(points, 1), source)
+                  tuple(study_cases), _symbols(points, 0), _symbols(points, 1), source,
+                  compensation)
     for case in study.cases:  # every machine and model must be a plausible parameter set
         study.machine(case)
     return study
@@ -307,7 +315,8 @@ def run_case(study: Study, case: Case) -> list[dict[str, Any]]:
             row: dict[str, Any] = _row_keys(study, case, controller, true, model)
             try:
                 run = run_scenario(scenario, controller, params=true, model_params=model,
-                                   realism=realism, seed=case.seed)
+                                   realism=realism, seed=case.seed,
+                                   compensation=study.compensation)
                 fault = run.recording.fault
                 row["status"] = "ok" if fault is None else f"fault:{fault.name}"
                 row.update(run.metrics)

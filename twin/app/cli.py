@@ -24,6 +24,7 @@ from . import commands, frequency, studies
 from .cli_support import (
     EXIT_BAD_INPUT,
     InputError,
+    add_compensation_option,
     add_realism_options,
     add_supervision_options,
     control_rate,
@@ -78,6 +79,7 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
                         metavar="S", help="longest scenario to run, simulated s "
                                           f"(default {MAX_DURATION_S:g})")
     add_realism_options(parser)
+    add_compensation_option(parser)
     add_supervision_options(parser)
 
 
@@ -135,6 +137,7 @@ def _add_frf(sub: Any) -> None:
     frf.add_argument("--markdown", metavar="OUT.md", help="write the margins table as markdown")
     frf.add_argument("--rrd", metavar="OUT.rrd", help="write the Bode plots as a Rerun recording")
     add_realism_options(frf)
+    add_compensation_option(frf)
     _add_rate(frf)
 
 
@@ -174,6 +177,7 @@ def _parser() -> _Parser:
     paper = _command(sub, "paper", "the paper's claims measured on the twin",
                      commands.cmd_paper, model=True, json_help="write the claims table as JSON")
     add_realism_options(paper)
+    add_compensation_option(paper)
     _add_frf_switch(paper)
     _add_frf(sub)
     _add_sweep(sub)
@@ -185,6 +189,8 @@ def _parser() -> _Parser:
     add_realism_options(identify)
     identify.add_argument("--save-params", metavar="OUT.toml",
                           help="write the identified parameter set")
+    identify.add_argument("--save-compensation", metavar="OUT.toml",
+                          help="identify the detent and friction maps too and write them")
     _add_viewer(identify)
     identify.add_argument("--sysid", action="store_true",
                           help="also fit the MJCF with mujoco.sysid and report it beside "

@@ -20,10 +20,12 @@ __all__ = [
     "EXIT_BAD_INPUT",
     "EXIT_FAULT",
     "InputError",
+    "add_compensation_option",
     "add_realism_options",
     "add_supervision_options",
     "believed_params",
     "check_outputs",
+    "compensation_option",
     "control_rate",
     "controller_list",
     "controller_name",
@@ -128,6 +130,21 @@ def realism_options(args: argparse.Namespace, quiet: bool = False) -> dict[str, 
         print(f"realism: {', '.join(realism.active)}; seed {seed} "
               f"(repeat with --seed {seed})")
     return {"realism": realism, "seed": seed}
+
+
+def add_compensation_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--compensation", metavar="FILE.toml",
+                        help="detent and friction maps to feed forward (identify "
+                             "--save-compensation writes one)")
+
+
+def compensation_option(args: argparse.Namespace) -> dict[str, Any]:
+    """``{"compensation": maps}`` from --compensation, or nothing."""
+    if getattr(args, "compensation", None) is None:
+        return {}
+    from gantry_twin.controllers.compensation import load_compensation
+
+    return {"compensation": load_compensation(args.compensation)}
 
 
 def add_supervision_options(parser: argparse.ArgumentParser) -> None:
@@ -286,10 +303,11 @@ def write_rrd(args: argparse.Namespace, runs: Sequence[Any], by_scenario: bool =
 def check_outputs(args: argparse.Namespace) -> None:
     """Refuses two outputs of one command on the same file (--json, --rrd, --series, ...)."""
     seen: dict[pathlib.Path, str] = {}
-    for option in ("json", "rrd", "series", "png", "markdown"):
-        value = getattr(args, option, None)
+    for key in ("json", "rrd", "series", "png", "markdown", "save_params", "save_compensation"):
+        value = getattr(args, key, None)
         if value is None:
             continue
+        option = key.replace("_", "-")
         if pathlib.Path(value).name.startswith("-"):
             raise InputError(f"--{option} {value!r}: a file name starting with '-' could be "
                              f"read as an option; write ./{value} if you mean it")

@@ -20,6 +20,7 @@ from .cli_support import (
     InputError,
     believed_params,
     check_outputs,
+    compensation_option,
     deliver_recording,
     machine_params,
     realism_options,
@@ -65,7 +66,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     result = run_scenario(scenario, args.controller, params=machine_params(args.params),
                           model_params=believed_params(args), control_rate_hz=args.control_rate,
                           max_duration=args.max_duration, **realism_options(args),
-                          **supervision_options(args))
+                          **supervision_options(args), **compensation_option(args))
     print(f"scenario {result.scenario.name}, controller {result.controller.name}")
     tables.print_gains(result.controller)
     tables.print_metrics(result.metrics)
@@ -85,7 +86,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     comparison = compare(scenario, args.controllers, params=machine_params(args.params),
                          model_params=believed_params(args), baseline=args.baseline,
                          control_rate_hz=args.control_rate, max_duration=args.max_duration,
-                         **realism_options(args), **supervision_options(args))
+                         **realism_options(args), **supervision_options(args),
+                         **compensation_option(args))
     print(textwrap.fill(f"scenario {comparison.scenario.name}: "
                         f"{comparison.scenario.description}", width=98,
                         subsequent_indent="  "))
@@ -127,6 +129,9 @@ def cmd_paper(args: argparse.Namespace) -> int:
     print("\nevery registered controller against independent (reduction):")
     tables.print_claim_reductions(rows)
     faulted = [run for by_controller in runs.values() for run in by_controller.values()]
+    if compensation_option(args) and not machine["realism"].active:
+        raise InputError("--compensation needs --realism: the exact twin has no detent or "
+                         "friction ripple to compensate")
     if machine["realism"].active:
         real = experiments_with_progress(params, model, **machine)
         payload["claims_realism"] = claims_table(real)
@@ -134,8 +139,14 @@ def cmd_paper(args: argparse.Namespace) -> int:
         print(f"\nunder realism ({', '.join(machine['realism'].active)}):")
         tables.print_claims(payload["claims_realism"])
         print("\nthe paper, the exact twin and the twin with realism (reduction, decoupled "
-              "against independent):")
-        tables.print_claim_columns(rows, payload["claims_realism"])
+              "against independent; --compensation: the maps fed forward under realism):")
+        compensated = None
+        maps = compensation_option(args)
+        if maps:
+            runs_c = experiments_with_progress(params, model, **machine, **maps)
+            compensated = payload["claims_compensated"] = claims_table(runs_c)
+            faulted += [run for by_controller in runs_c.values() for run in by_controller.values()]
+        tables.print_claim_columns(rows, payload["claims_realism"], compensated)
         faulted += [run for by_controller in real.values() for run in by_controller.values()]
     if args.frf:
         payload["crossovers"] = measured_crossovers(built_ins(), params, model, {},
@@ -183,12 +194,15 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
     check_outputs(args)
     params = machine_params(args.params)
+    machine = realism_options(args)
     try:
-        campaign = identify_with_progress(params, **realism_options(args))
+        campaign = identify_with_progress(params, **machine)
     except interrupt.Interrupted as stop:
         return write_partial_campaign(args, stop)
     result = comparison(campaign, params)
     tables.print_identification(result)
+    if args.save_compensation is not None or machine["realism"].active:
+        result["compensation"] = _identify_maps(args, params, campaign.identified, machine)
     if args.sysid:
         result["sysid"] = sysid_rows(params, campaign)
         tables.print_sysid(result["sysid"])
@@ -202,6 +216,26 @@ def cmd_identify(args: argparse.Namespace) -> int:
             raise InputError(f"cannot write {args.save_params}: {error.strerror}") from None
         print(f"wrote {args.save_params}")
     return 0
+
+
+def _identify_maps(args: argparse.Namespace, params: Any, identified: Any,
+                   machine: dict[str, Any]) -> dict[str, Any]:
+    """The detent and friction traverses, on the loops tuned from the identified set."""
+    from gantry_twin.controllers.compensation import save_compensation
+    from gantry_twin.identification.experiments import Bench
+    from gantry_twin.identification.maps import identify_maps
+    from gantry_twin.twin.machine import GantryTwin
+
+    twin = GantryTwin(params, **machine)
+    print("\ndetent and friction maps (traverses at 40 mm/s forth and back):", flush=True)
+    fits = identify_maps(Bench(twin, params.L_b, params.L_h, prior=identified))
+    document = fits.as_json(machine["realism"])
+    tables.print_maps(document)
+    if args.save_compensation is not None:
+        save_compensation(fits.compensation, args.save_compensation,
+                          "identified by gantry-twin identify from traverses at 40 mm/s")
+        print(f"wrote {args.save_compensation}")
+    return document
 
 
 def cmd_validate(args: argparse.Namespace) -> int:

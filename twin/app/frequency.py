@@ -182,6 +182,7 @@ def cmd_frf(args: argparse.Namespace) -> int:
     from .cli_support import (
         believed_params,
         check_outputs,
+        compensation_option,
         machine_params,
         realism_options,
         write_json,
@@ -195,7 +196,8 @@ def cmd_frf(args: argparse.Namespace) -> int:
         print(f"measuring {name} (X, yaw, Y: {3 * 4} s simulated)", flush=True)
         try:
             results.append(measure_loops(name, params=params, model_params=model, y=args.y,
-                                         control_rate_hz=args.control_rate, **machine))
+                                         control_rate_hz=args.control_rate, **machine,
+                                         **compensation_option(args)))
         except FrfRunError as fault:
             print(f"gantry-twin: {name}: {fault}")
             return 3

@@ -150,11 +150,35 @@ def print_claim_reductions(rows: Sequence[dict[str, Any]]) -> None:
                      for row in rows], header=("reduction against independent", *group))
 
 
-def print_claim_columns(exact: Sequence[dict[str, Any]], real: Sequence[dict[str, Any]]) -> None:
-    """One row per claim: the paper, the exact twin, the twin with realism."""
-    table = [(a["claim"], a["paper"], _percent(a["reduction_vs_independent"]),
-              _percent(b["reduction_vs_independent"])) for a, b in zip(exact, real, strict=True)]
-    print_table(table, header=("claim", "paper", "twin exact", "twin with realism"))
+def print_claim_columns(exact: Sequence[dict[str, Any]], real: Sequence[dict[str, Any]],
+                        compensated: Sequence[dict[str, Any]] | None = None) -> None:
+    """One row per claim: the paper, the exact twin, the twin with realism (and with the
+    identified compensation)."""
+    columns = [exact, real] + ([compensated] if compensated is not None else [])
+    table = [(rows[0]["claim"], rows[0]["paper"],
+              *(_percent(r["reduction_vs_independent"]) for r in rows))
+             for rows in zip(*columns, strict=True)]
+    header = ("claim", "paper", "twin exact", "twin with realism",
+              *(("with compensation",) if compensated is not None else ()))
+    print_table(table, header=header)
+
+
+def print_maps(document: dict[str, Any]) -> None:
+    """Identified detent and friction maps per axis, with the truth when known."""
+    rows = []
+    for axis, entry in document["cogging"].items():
+        true = entry.get("true", {})
+        rows.append((f"{axis} detent", f"pitch {entry['pitch_m'] * 1e3:.3f} mm, "
+                     f"{entry['amplitude_N']:.3f} N, phase {entry['phase_rad']:+.3f} rad"
+                     + (f" (true {true['pitch_m'] * 1e3:.3f} mm, {true['amplitude_N']:.3f} N,"
+                        f" {true['phase_rad']:+.3f})" if true else "")))
+    for axis, entry in document["friction"].items():
+        true = entry.get("true", {})
+        rows.append((f"{axis} friction", f"mean {entry['mean_N']:.2f} N, ripple "
+                     f"{100 * entry['amplitude']:.2f} % over {entry['wavelength_m'] * 1e3:.1f} mm"
+                     + (f" (true {100 * true['amplitude']:.2f} % over "
+                        f"{true['wavelength_m'] * 1e3:.1f} mm)" if true else "")))
+    print_table(rows)
 
 
 def print_fidelity(report: dict[str, Any]) -> None:

@@ -1,0 +1,190 @@
+"""Detent and friction maps from slow traverses, as a drive's commissioning does.
+
+Each axis traverses its stroke at constant speed forth and back under the
+bench's PID loops (X1 and X2 together, the payload held; then the payload,
+the carriages held), and the commanded force is read against the encoder.
+At constant speed and far below the loops' crossover the command balances
+what the axis meets: F(q, ±v) = -F_detent(q) ± c(q) with c(q) = c_c(q) + c_g(q) v.
+So, on a common position grid,
+
+- the half sum (F+ + F-)/2 = -F_detent(q): its pitch is the highest peak of the
+  spatial spectrum (not assumed), refined with amplitude, phase and a second
+  harmonic by nonlinear least squares;
+- the half difference (F+ - F-)/2 = c(q): its mean, and the relative ripple
+  with the wavelength found the same way.
+
+For X1 and X2 this is exact in the quasi-static limit: the two motors must
+cancel the disturbances' total force and their torque, two equations for two
+forces, so each motor's command is its own axis' disturbance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from gantry_twin.controllers import IndependentAxis
+from gantry_twin.controllers.compensation import AXES, Compensation, DetentMap, FrictionMap
+from gantry_twin.controllers.setpoint import Reference
+from gantry_twin.twin import simulate
+
+from .experiments import Bench
+
+__all__ = ["MAP_SPEED_M_S", "MapFits", "identify_maps"]
+
+MAP_SPEED_M_S = 0.04
+"""Traverse speed, m/s: a 24 mm pitch then passes at 1.7 Hz, far below the loops' 40 Hz."""
+_GRID_M = 1e-4
+_RAMP_S = 0.3
+_MIN_PERIODS = 2.0
+
+
+@dataclasses.dataclass(frozen=True)
+class MapFits:
+    """What the traverses gave: the compensation, and per axis the mean friction force."""
+
+    compensation: Compensation
+    friction_mean_N: tuple[float, float, float]
+    speed_m_s: float
+
+    def as_json(self, truth: Any = None) -> dict[str, Any]:
+        """``{"cogging": {axis: {...}}, "friction": {axis: {...}}}`` with ``"true"`` beside
+        each when ``truth`` (a ``models.realism.Realism``) is given."""
+        out = self.compensation.as_dict()
+        for i, axis in enumerate(AXES):
+            if axis in out["friction"]:
+                out["friction"][axis]["mean_N"] = self.friction_mean_N[i]
+        if truth is None:
+            return out
+        cogging, friction = truth.cogging, truth.friction
+        for i, axis in enumerate(AXES):
+            if cogging is not None and axis in out["cogging"]:
+                out["cogging"][axis]["true"] = {"pitch_m": cogging.pitch,
+                                                "amplitude_N": cogging.amplitude[i],
+                                                "phase_rad": cogging.phase[i]}
+            if friction is not None and axis in out["friction"]:
+                out["friction"][axis]["true"] = {"wavelength_m": friction.wavelength,
+                                                 "amplitude": friction.amplitude,
+                                                 "phase_rad": friction.phase[i]}
+        return out
+
+
+def _traverse(stroke: float, rate_hz: float, moving: tuple[bool, bool, bool]) -> Reference:
+    """Forth from -stroke to +stroke and back, at MAP_SPEED_M_S, smooth ramps."""
+    from gantry_twin.controllers.profiles import s_curve_ramp
+
+    v = MAP_SPEED_M_S
+    cruise = (2.0 * stroke - v * _RAMP_S) / v
+    leg = 2.0 * _RAMP_S + cruise
+    t = np.arange(0.0, 2.0 * leg + 0.2, 1.0 / rate_hz)
+    ramp = s_curve_ramp(v, _RAMP_S)
+
+    def profile(time: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        p1, v1, a1 = ramp.sample(time)
+        p2, v2, a2 = ramp.sample(time - _RAMP_S - cruise)
+        p3, v3, a3 = ramp.sample(time - leg)
+        p4, v4, a4 = ramp.sample(time - leg - _RAMP_S - cruise)
+        return p1 - p2 - p3 + p4 - stroke, v1 - v2 - v3 + v4, a1 - a2 - a3 + a4
+
+    p, vel, acc = profile(t)
+    zeros = np.zeros_like(t)
+    cols = [(p, vel, acc) if m else (zeros, zeros, zeros) for m in moving]
+    return Reference(time=t, position=np.column_stack([c[0] for c in cols]),
+                     velocity=np.column_stack([c[1] for c in cols]),
+                     acceleration=np.column_stack([c[2] for c in cols]),
+                     motion_start=0.0, motion_end=float(t[-1]))
+
+
+def _passes(position: np.ndarray, force: np.ndarray, velocity: np.ndarray, stroke: float
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(grid, F forth, F back) on a common grid over the cruise parts of both passes."""
+    margin = MAP_SPEED_M_S * _RAMP_S
+    grid = np.arange(-stroke + margin, stroke - margin, _GRID_M)
+    out = []
+    for sense in (1.0, -1.0):
+        cruise = sense * velocity > 0.9 * MAP_SPEED_M_S
+        q, f = position[cruise], force[cruise]
+        order = np.argsort(q)
+        out.append(np.interp(grid, q[order], f[order]))
+    return grid, out[0], out[1]
+
+
+def _dominant_period(grid: np.ndarray, signal: np.ndarray, shortest: float) -> float:
+    """The spatial period of the highest spectral peak, refined by parabolic interpolation."""
+    n = len(signal)
+    padded = 8 * n
+    spectrum = np.abs(np.fft.rfft((signal - signal.mean()) * np.hanning(n), padded))
+    frequency = np.fft.rfftfreq(padded, _GRID_M)
+    span = grid[-1] - grid[0]
+    usable = (frequency >= _MIN_PERIODS / span) & (frequency <= 1.0 / shortest)
+    k = int(np.flatnonzero(usable)[np.argmax(spectrum[usable])])
+    a, b, c = np.log(spectrum[k - 1:k + 2] + 1e-300)
+    shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
+    return float(1.0 / (frequency[k] + shift * (frequency[1] - frequency[0])))
+
+
+def _fit_detent(grid: np.ndarray, detent: np.ndarray) -> DetentMap:
+    pitch = _dominant_period(grid, detent, 4 * _GRID_M)
+
+    def model(x: np.ndarray) -> np.ndarray:
+        angle = 2.0 * math.pi * grid / x[0]
+        return (x[1] * np.sin(angle + x[2]) + x[3] * np.sin(2 * angle + x[4]) + x[5])
+
+    first = _harmonic(grid, detent, pitch, 1)
+    second = _harmonic(grid, detent, pitch, 2)
+    start = [pitch, *first, *second, float(detent.mean())]
+    fit = least_squares(lambda x: model(x) - detent, start, x_scale="jac")
+    p, a1, f1, a2, f2, _ = fit.x
+    a1, f1 = _positive(a1, f1)
+    a2, f2 = _positive(a2, f2)
+    return DetentMap(pitch_m=float(p), amplitude_N=a1, phase_rad=f1, amplitude2_N=a2,
+                     phase2_rad=f2)
+
+
+def _harmonic(grid: np.ndarray, signal: np.ndarray, period: float, order: int
+              ) -> tuple[float, float]:
+    """(amplitude, phase) of A sin(2π order q/period + φ) by linear least squares."""
+    angle = 2.0 * math.pi * order * grid / period
+    basis = np.column_stack([np.sin(angle), np.cos(angle), np.ones_like(grid)])
+    s, c, _ = np.linalg.lstsq(basis, signal, rcond=None)[0]
+    return float(math.hypot(s, c)), float(math.atan2(c, s))
+
+
+def _positive(amplitude: float, phase: float) -> tuple[float, float]:
+    if amplitude < 0.0:
+        amplitude, phase = -amplitude, phase + math.pi
+    return float(amplitude), float(math.remainder(phase, 2.0 * math.pi))
+
+
+def _fit_friction(grid: np.ndarray, friction: np.ndarray) -> tuple[FrictionMap, float]:
+    mean = float(friction.mean())
+    wavelength = _dominant_period(grid, friction, 10 * _GRID_M)
+    amplitude, phase = _harmonic(grid, friction, wavelength, 1)
+    return FrictionMap(wavelength_m=wavelength, amplitude=float(amplitude / mean),
+                       phase_rad=phase), mean
+
+
+def identify_maps(bench: Bench) -> MapFits:
+    """Both traverses on ``bench``'s machine, and the maps they show."""
+    stroke = bench.stroke - 0.005
+    cogging: list[DetentMap | None] = [None] * 3
+    friction: list[FrictionMap | None] = [None] * 3
+    means = [0.0, 0.0, 0.0]
+    for moving, axes in (((True, True, False), (0, 1)), ((False, False, True), (2,))):
+        reference = _traverse(stroke, bench.rate_hz, moving)
+        controller = IndependentAxis(bench.prior, 1.0 / bench.rate_hz, bench.twin.force_limits,
+                                     bench.bandwidth)
+        recording = simulate(bench.twin, controller, reference, control_rate_hz=bench.rate_hz)
+        if recording.fault is not None:
+            raise RuntimeError(f"map traverse faulted: {recording.fault.reason}")
+        for i in axes:
+            grid, forth, back = _passes(recording.position[:, i], recording.force[:, i],
+                                        recording.velocity[:, i], stroke)
+            cogging[i] = _fit_detent(grid, -(forth + back) / 2.0)
+            friction[i], means[i] = _fit_friction(grid, (forth - back) / 2.0)
+    return MapFits(Compensation(tuple(cogging), tuple(friction)),  # type: ignore[arg-type]
+                   tuple(means), MAP_SPEED_M_S)  # type: ignore[arg-type]
