@@ -23,6 +23,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, IndependentAxis
+from gantry_twin.controllers.compensation import Compensation
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.twin import GantryTwin, Recording, simulate
 from gantry_twin.twin.supervision import saturated_time
@@ -64,6 +65,7 @@ class Bench:
     v_max: float = 2.0
     a_max: float = 20.0
     interval: int = 1
+    compensation: Compensation | None = None
 
     @property
     def settle(self) -> float:
@@ -84,7 +86,11 @@ class Bench:
         return recording
 
     def signals(self, recording: Recording) -> Signals:
-        """What the fits see of ``recording``, averaged over ``interval`` ticks."""
+        """What the fits see of ``recording``, averaged over ``interval`` ticks; with a
+        ``compensation`` (maps identified first) the detent force at each encoder reading
+        is taken out of the commanded forces, so no window needs to average it out."""
+        if self.compensation is not None:
+            recording = _without_detent(recording, self.compensation)
         return Signals.from_recording(recording, self.rail_spacing, self.interval)
 
     def cycle_accelerations(self, travel: float) -> tuple[float, ...]:
@@ -143,21 +149,35 @@ def _rows(signals: Signals, program: Program, kinds: Iterable[str], axes: tuple[
     return index
 
 
-def _friction(signals: Signals, known: Known, axis: int) -> np.ndarray:
-    """c_c sign(v) + c_g v of axis 0 (X1), 1 (X2) or 2 (Y) with the known values."""
+def _ripple(bench: Bench, signals: Signals, axis: int) -> np.ndarray:
+    """The mapped friction factor c(q)/c of ``axis`` at each interval (ones without maps)."""
+    maps = None if bench.compensation is None else bench.compensation.friction[axis]
+    q = signals.position[:, axis]
+    if maps is None:
+        return np.ones_like(q)
+    return 1.0 + maps.amplitude * np.sin(2.0 * math.pi * q / maps.wavelength_m + maps.phase_rad)
+
+
+def _friction(signals: Signals, known: Known, axis: int, bench: Bench | None = None
+              ) -> np.ndarray:
+    """c_c sign(v) + c_g v of axis 0 (X1), 1 (X2) or 2 (Y) with the known values (times the
+    mapped friction ripple when ``bench`` has maps)."""
     coulomb, viscous = (("c_c1", "c_g1"), ("c_c2", "c_g2"), ("c_cy", "c_y"))[axis]
     v = signals.velocity[:, axis]
-    return known[coulomb].value * coulomb_sign(v) + known[viscous].value * v
+    ripple = 1.0 if bench is None else _ripple(bench, signals, axis)
+    return ripple * (known[coulomb].value * coulomb_sign(v) + known[viscous].value * v)
 
 
-def _carriage_friction(signals: Signals, known: Known) -> np.ndarray:
-    return np.column_stack([_friction(signals, known, 0), _friction(signals, known, 1)])
+def _carriage_friction(signals: Signals, known: Known, bench: Bench | None = None
+                       ) -> np.ndarray:
+    return np.column_stack([_friction(signals, known, 0, bench),
+                            _friction(signals, known, 1, bench)])
 
 
-def _yaw_residual(signals: Signals, known: Known, inertia: float | np.ndarray = 0.0
-                  ) -> np.ndarray:
+def _yaw_residual(signals: Signals, known: Known, inertia: float | np.ndarray = 0.0,
+                  bench: Bench | None = None) -> np.ndarray:
     """Motor yaw torque less carriage friction, flexure spring and damping, and J Θ̈, N m."""
-    torque = signals.torque - signals.friction_torque(_carriage_friction(signals, known))
+    torque = signals.torque - signals.friction_torque(_carriage_friction(signals, known, bench))
     torque = torque - known["k_b"].value * signals.theta - known["c_b"].value * signals.omega
     return torque - inertia * signals.alpha
 
@@ -213,7 +233,9 @@ def y_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
     signals = bench.signals(recording)
     rows = _rows(signals, program, ["cruise"], (2,), bench.settle, moving=(2,))
     v = signals.velocity[rows, 2]
-    fit = least_squares({"c_cy": np.sign(v), "c_y": v}, signals.force[rows, 2], plot="c_y")
+    ripple = _ripple(bench, signals, 2)[rows]
+    fit = least_squares({"c_cy": ripple * np.sign(v), "c_y": ripple * v},
+                        signals.force[rows, 2], plot="c_y")
     return ExperimentResult(name, recording, program, {"Fy": fit},
                             {"c_cy": fit.estimate("c_cy", name), "c_y": fit.estimate("c_y", name)})
 
@@ -230,8 +252,9 @@ def x_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
     fits, estimates = {}, {}
     for axis, (coulomb, viscous) in enumerate((("c_c1", "c_g1"), ("c_c2", "c_g2"))):
         v = signals.velocity[rows, axis]
-        fit = least_squares({coulomb: np.sign(v), viscous: v}, signals.force[rows, axis],
-                            plot=viscous)
+        ripple = _ripple(bench, signals, axis)[rows]
+        fit = least_squares({coulomb: ripple * np.sign(v), viscous: ripple * v},
+                            signals.force[rows, axis], plot=viscous)
         fits[f"F{axis + 1}"] = fit
         estimates[coulomb] = fit.estimate(coulomb, name)
         estimates[viscous] = fit.estimate(viscous, name)
@@ -279,7 +302,7 @@ def yaw_constant_rate(bench: Bench, known: Known) -> ExperimentResult:
     recording = bench.run(program)
     signals = bench.signals(recording)
     rows = _rows(signals, program, ["cruise"], (0, 1), bench.settle, moving=(0, 1))
-    target = _yaw_residual(signals, {**known, "c_b": Estimate(0.0, 0.0, "")})[rows]
+    target = _yaw_residual(signals, {**known, "c_b": Estimate(0.0, 0.0, "")}, bench=bench)[rows]
     fit = least_squares({"c_b": signals.omega[rows], "offset": np.ones(len(rows))}, target)
     return ExperimentResult(name, recording, program, {"torque": fit},
                             {"c_b": fit.estimate("c_b", name)})
@@ -302,7 +325,7 @@ def yaw_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     signals = bench.signals(recording)
     rows = _rows(signals, program, ["accelerate", "decelerate"], (0, 1), 0.0, moving=(0, 1))
     fit = least_squares({"J_theta": signals.alpha[rows], "offset": np.ones(len(rows))},
-                        _yaw_residual(signals, known)[rows])
+                        _yaw_residual(signals, known, bench=bench)[rows])
     return ExperimentResult(name, recording, program, {"torque": fit},
                             {"J_theta": fit.estimate("J_theta", name)})
 
@@ -315,14 +338,14 @@ def x_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     recording = bench.run(program)
     signals = bench.signals(recording)
     rows = _rows(signals, program, ["accelerate", "decelerate"], (0, 1), 0.0, moving=(0, 1))
-    friction = _carriage_friction(signals, known)
+    friction = _carriage_friction(signals, known, bench)
     accel = signals.acceleration[rows, :2].mean(axis=1)
     ones = np.ones(len(rows))
     total = least_squares({"M": accel, "offset": ones},
                           (signals.force[:, :2].sum(axis=1) - friction.sum(axis=1))[rows])
     # (F1 - F2) L_b/2 = M12 Ẍ + J Θ̈ + c_b Θ̇ + K Θ, M12 = (m_1 - m_2) L_b/2 at Y = 0.
     coupling = least_squares({"M12": accel, "offset": ones},
-                             _yaw_residual(signals, known, known["J_theta"].value)[rows])
+                             _yaw_residual(signals, known, known["J_theta"].value, bench)[rows])
     half = bench.rail_spacing / 2.0
     return ExperimentResult(name, recording, program, {"F1+F2": total, "torque": coupling},
                             {"M": total.estimate("M", name),
@@ -351,12 +374,30 @@ def y_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     ones = np.ones(len(rows))
     y_accel = signals.acceleration[rows, 2]
     payload = least_squares({"m_h": y_accel, "offset": ones},
-                            (signals.force[:, 2] - _friction(signals, known, 2))[rows])
+                            (signals.force[:, 2] - _friction(signals, known, 2, bench))[rows])
     m_h = payload["m_h"]
     inertia = known["J_theta"].value + m_h * signals.position[:, 2] ** 2
     reaction = least_squares({"m_h d": y_accel, "offset": ones},
-                             _yaw_residual(signals, known, inertia)[rows])
+                             _yaw_residual(signals, known, inertia, bench)[rows])
     moment = reaction.estimate("m_h d", name, scale=-1.0)
     d = Estimate(moment.value / m_h, moment.std_error / abs(m_h), name)
     return ExperimentResult(name, recording, program, {"Fy": payload, "torque": reaction},
                             {"m_h": payload.estimate("m_h", name), "d": d})
+
+
+def _without_detent(recording: Recording, compensation: Compensation) -> Recording:
+    """The commanded forces plus the mapped detent force over each hold interval.
+
+    Newton's law pairs the held command with the interval's mean acceleration, so
+    the detent force is taken at the interval's mid position (the mean of the two
+    encoder readings), tick by tick, before any averaging over ticks.
+    """
+    force = recording.force.copy()
+    middle = recording.position.copy()
+    middle[:-1] = 0.5 * (recording.position[1:] + recording.position[:-1])
+    for i, detent in enumerate(compensation.cogging):
+        if detent is not None:
+            angle = 2.0 * math.pi * middle[:, i] / detent.pitch_m
+            force[:, i] += (detent.amplitude_N * np.sin(angle + detent.phase_rad)
+                            + detent.amplitude2_N * np.sin(2.0 * angle + detent.phase2_rad))
+    return dataclasses.replace(recording, force=force)

@@ -128,3 +128,19 @@ def test_dataclass_validation() -> None:
     with pytest.raises(ValueError, match="amplitude"):
         FrictionMap(wavelength_m=0.1, amplitude=-1.0, phase_rad=0.0)
     assert dataclasses.asdict(DetentMap(0.02, 1.0, 0.0))["amplitude2_N"] == 0.0
+
+
+def test_identification_with_the_maps_recovers_table_i(maps: object) -> None:
+    """On detent and friction never tuned for, the campaign with the maps in its
+    estimators recovers every Table I parameter within 3 % (J_h within eq. 21's allowance)."""
+    from gantry_twin.identification import comparison, run_campaign
+
+    twin = GantryTwin(TABLE_I, realism=OTHER, seed=3)
+    bench = Bench(twin, TABLE_I.L_b, TABLE_I.L_h,
+                  compensation=maps.compensation)  # type: ignore[attr-defined]
+    rows = comparison(run_campaign(bench), TABLE_I)["parameters"]
+    for key, row in rows.items():
+        if row["true"] == 0.0:
+            continue
+        bound = row.get("eq21_allowance", 0.0) + 0.03 if key == "J_h" else 0.03
+        assert abs(row["rel_error"]) < bound, (key, row["rel_error"])

@@ -195,14 +195,18 @@ def cmd_identify(args: argparse.Namespace) -> int:
     check_outputs(args)
     params = machine_params(args.params)
     machine = realism_options(args)
+    maps = None
+    if args.save_compensation is not None or machine["realism"].active:
+        maps, document = _identify_maps(args, params, machine)
     try:
-        campaign = identify_with_progress(params, **machine)
+        campaign = identify_with_progress(params, **machine,
+                                          compensation=maps)
     except interrupt.Interrupted as stop:
         return write_partial_campaign(args, stop)
     result = comparison(campaign, params)
     tables.print_identification(result)
-    if args.save_compensation is not None or machine["realism"].active:
-        result["compensation"] = _identify_maps(args, params, campaign.identified, machine)
+    if maps is not None:
+        result["compensation"] = document
     if args.sysid:
         result["sysid"] = sysid_rows(params, campaign)
         tables.print_sysid(result["sysid"])
@@ -218,24 +222,26 @@ def cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
-def _identify_maps(args: argparse.Namespace, params: Any, identified: Any,
-                   machine: dict[str, Any]) -> dict[str, Any]:
-    """The detent and friction traverses, on the loops tuned from the identified set."""
+def _identify_maps(args: argparse.Namespace, params: Any, machine: dict[str, Any]
+                   ) -> tuple[Any, dict[str, Any]]:
+    """The detent and friction traverses (loops tuned from the nameplate values), first:
+    the campaign's estimators then take the maps into account."""
     from gantry_twin.controllers.compensation import save_compensation
     from gantry_twin.identification.experiments import Bench
     from gantry_twin.identification.maps import identify_maps
     from gantry_twin.twin.machine import GantryTwin
 
     twin = GantryTwin(params, **machine)
-    print("\ndetent and friction maps (traverses at 40 mm/s forth and back):", flush=True)
-    fits = identify_maps(Bench(twin, params.L_b, params.L_h, prior=identified))
+    print("detent and friction maps (traverses at 40 mm/s forth and back):", flush=True)
+    fits = identify_maps(Bench(twin, params.L_b, params.L_h))
     document = fits.as_json(machine["realism"])
     tables.print_maps(document)
     if args.save_compensation is not None:
         save_compensation(fits.compensation, args.save_compensation,
                           "identified by gantry-twin identify from traverses at 40 mm/s")
         print(f"wrote {args.save_compensation}")
-    return document
+    print()
+    return fits.compensation, document
 
 
 def cmd_validate(args: argparse.Namespace) -> int:

@@ -39,15 +39,16 @@ def with_progress(total: int, description: str, unit: str, work: Any) -> Any:
 
 
 def identify_with_progress(params: GantryParameters, realism: Realism = EXACT,
-                           seed: int | None = None) -> Any:
-    """Runs the campaign with a progress bar on stderr."""
+                           seed: int | None = None, compensation: Any = None) -> Any:
+    """Runs the campaign with a progress bar on stderr; ``compensation``: detent and
+    friction maps identified first, which the estimators then take into account."""
     from gantry_twin.identification import EXPERIMENTS, Bench, run_campaign
     from gantry_twin.twin.machine import GantryTwin
 
     # Noisy encoders: fit 2 ms means (20 ticks), as an engineer filters such data.
     interval = 1 if realism.encoder is None else 20
     bench = Bench(GantryTwin(params, realism=realism, seed=seed), params.L_b, params.L_h,
-                  interval=interval)
+                  interval=interval, compensation=compensation)
     return with_progress(len(EXPERIMENTS), "identification", "experiment",
                           lambda done: run_campaign(bench, progress=done))
 
