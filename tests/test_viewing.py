@@ -141,7 +141,7 @@ def test_report_writes_the_figures_and_the_index(tmp_path: pathlib.Path) -> None
     out = tmp_path / "report"
     assert main(["report", "--out", str(out)]) == 0
     names = {"fig3_model_vs_twin.png", "fig5_p2p-sync.png", "fig6_p2p-diagonal.png",
-             "fig7_ballbar.png"}
+             "fig7_ballbar.png", "fig_frf_loops.png"}
     for name in names:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     page = (out / "index.html").read_text()

@@ -276,6 +276,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     identified = comparison(campaign, params)
     validation = validate_model(params, campaign.identified)
     try:
+        _bode_for_report(pathlib.Path(args.out), params)
         files = write_report(pathlib.Path(args.out), runs, claims_table(runs), validation,
                              identified)
     except OSError as error:
@@ -283,6 +284,21 @@ def cmd_report(args: argparse.Namespace) -> int:
     for path in files:
         print(f"wrote {path}")
     return 0
+
+
+def _bode_for_report(out: pathlib.Path, params: Any) -> None:
+    """fig_frf_loops.png: plant and loops of the baseline and both decoupled tunings."""
+    from gantry_twin.twin.loops import analytic_plant
+    from gantry_twin.twin.session import measure_loops
+
+    from .frequency import bode_figure
+
+    out.mkdir(parents=True, exist_ok=True)
+    results = [measure_loops(name, params=params)
+               for name in ("independent", "decoupled", "decoupled-unmatched")]
+    analytic = analytic_plant(params, 0.0, results[0].data.frequency_hz,
+                              1.0 / DEFAULT_CONTROL_RATE_HZ)
+    bode_figure(out / "fig_frf_loops.png", results, analytic)
 
 
 def cmd_model(args: argparse.Namespace) -> int:
