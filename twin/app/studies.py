@@ -139,11 +139,7 @@ def write_figures(study: Study, rows: Sequence[dict[str, Any]], folder: pathlib.
             ax.set_ylabel(f"{label} ({unit})")
             ax.set_title(f"{study.name}: {scenario}", fontsize=10)
             ax.grid(alpha=0.3, which="both")
-            fig.tight_layout()
-            path = folder / f"{scenario}_{metric}_box.png"
-            fig.savefig(path, dpi=100)
-            plt.close(fig)
-            written.append(path)
+            written.append(_save(fig, folder / f"{scenario}_{metric}_box.png", plt))
             written += _reduction_figures(study, ok, scenario, metric, folder, plt)
     return written
 
@@ -184,12 +180,16 @@ def _reduction_figures(study: Study, ok: Sequence[dict[str, Any]], scenario: str
         ax.set_title(f"{_LABELS[metric][0]}: {study.name}, {scenario}", fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
-        fig.tight_layout()
-        path = folder / f"{scenario}_{metric}_vs_{column}.png"
-        fig.savefig(path, dpi=100)
-        plt.close(fig)
-        written.append(path)
+        written.append(_save(fig, folder / f"{scenario}_{metric}_vs_{column}.png", plt))
     return written
+
+
+def _save(fig: Any, path: pathlib.Path, plt: Any) -> pathlib.Path:
+    """Lays ``fig`` out, writes it to ``path`` (PNG, 100 dpi) and closes it."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
 
 
 def _varied(study: Study, row: dict[str, Any], columns: Sequence[str]) -> bool:
