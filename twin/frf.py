@@ -213,7 +213,7 @@ def _plan(excitation: Excitation, y: float, rate_hz: float, rail_spacing: float
     sense = -1.0 if y > 0.0 else 1.0  # the payload slides away from the nearer stroke end
     yy, vy, ay = _ramp(sense * v, t - 2 * segment / rate_hz)
     travel = v * excitation.segment_s
-    if abs(y) + 0.0 > STROKE_M or abs(y + sense * travel) > STROKE_M:
+    if abs(y) > STROKE_M or abs(y + sense * travel) > STROKE_M:
         raise ValueError(f"--y {y:g} m: the payload must stay within +-{STROKE_M} m while it "
                          f"slides {travel * 1e3:.0f} mm for the Y experiment")
     position = np.column_stack([x, x, y + yy])

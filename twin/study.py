@@ -41,7 +41,7 @@ import math
 import pathlib
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -336,9 +336,3 @@ def _row_keys(study: Study, case: Case, controller: str, true: GantryParameters,
     for symbol in study.true_symbols:
         row[f"true.{symbol}"] = getattr(true, symbol)
     return row
-
-
-def describe(study: Study) -> Mapping[str, Any]:
-    """What the sweep prints before it starts."""
-    return {"cases": len(study.cases), "controllers": len(study.controllers),
-            "runs": len(study.cases) * len(study.controllers)}
