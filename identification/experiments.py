@@ -25,6 +25,7 @@ import numpy as np
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, IndependentAxis
 from gantry_twin.controllers.compensation import Compensation
 from gantry_twin.models import TABLE_I, GantryParameters
+from gantry_twin.models.realism import Drive
 from gantry_twin.twin import GantryTwin, Recording, simulate
 from gantry_twin.twin.supervision import saturated_time
 
@@ -52,6 +53,9 @@ class Bench:
       v_max, a_max: the machine's velocity and acceleration limits, m/s, m/s^2.
       interval: ticks averaged per fitted sample (``Signals.from_recording``);
         1 for exact encoders, more when their noise would bias the fits.
+      compensation: detent and friction maps identified first (``identify_maps``).
+      drive: the drives' force-loop bandwidth and computation delay, as set in
+        the drives (like their peak forces, a setting the user reads off them).
     """
 
     twin: GantryTwin
@@ -66,6 +70,7 @@ class Bench:
     a_max: float = 20.0
     interval: int = 1
     compensation: Compensation | None = None
+    drive: Drive | None = None
 
     @property
     def settle(self) -> float:
@@ -91,7 +96,7 @@ class Bench:
         is taken out of the commanded forces, so no window needs to average it out."""
         if self.compensation is not None:
             recording = _without_detent(recording, self.compensation)
-        return Signals.from_recording(recording, self.rail_spacing, self.interval)
+        return Signals.from_recording(recording, self.rail_spacing, self.interval, self.drive)
 
     def cycle_accelerations(self, travel: float) -> tuple[float, ...]:
         """Accelerations of constant-acceleration cycles over ``travel`` (m) within the limits.
@@ -133,20 +138,49 @@ class ExperimentResult:
 
 
 def _rows(signals: Signals, program: Program, kinds: Iterable[str], axes: tuple[int, ...],
-          settle: float, moving: tuple[int, ...] = ()) -> np.ndarray:
+          settle: float, moving: tuple[int, ...] = (), pitch: tuple[int, float] | None = None
+          ) -> np.ndarray:
     """Intervals of the phases of ``kinds`` for moves of ``axes``, cut by rule.
 
     ``moving`` lists axes that must slide (faster than the standstill band).
+    ``pitch`` (axis, m): each window that spans a detent pitch of that axis is cut to
+    whole pitches (:func:`_whole_pitches`).
     """
     kinds = set(kinds)
     picked = [signals.window(p.start, p.end, settle) for p in program.phases
               if p.kind in kinds and p.axes == axes]
+    if pitch is not None:
+        picked = [_whole_pitches(signals, window, *pitch) for window in picked]
     index = np.concatenate(picked) if picked else np.arange(0)
     for axis in moving:
         index = index[np.abs(signals.velocity[index, axis]) >= STANDSTILL_M_S]
     if len(index) < 50:
         raise ValueError("an identification window kept fewer than 50 samples")
     return index
+
+
+def _whole_pitches(signals: Signals, window: np.ndarray, axis: int, pitch: float
+                   ) -> np.ndarray:
+    """``window`` cut to the longest whole number of detent pitches it travels, if any.
+
+    At cruise the set-point does not accelerate, but the detent force the loops
+    only partly reject makes the axis do, at the pitch's passing frequency, and
+    no friction fit has an inertia term: over whole pitches that motion is
+    periodic and its inertia force averages out of the fit; over a fraction of
+    one it leaks into c_c and c_g (+3 % on c_g). A window shorter than a pitch is
+    a slow cruise, where the loops reject the detent force with no motion to speak of.
+    """
+    if len(window) == 0:
+        return window
+    travel = np.abs(signals.position[window, axis] - signals.position[window[0], axis])
+    whole = math.floor(travel[-1] / pitch)
+    return window if whole < 1 else window[travel < whole * pitch]
+
+
+def _pitch(bench: Bench, axis: int) -> tuple[int, float] | None:
+    """(axis, pitch) of the mapped detent force of ``axis``; None without a map."""
+    maps = None if bench.compensation is None else bench.compensation.cogging[axis]
+    return None if maps is None else (axis, maps.pitch_m)
 
 
 def _ripple(bench: Bench, signals: Signals, axis: int) -> np.ndarray:
@@ -231,7 +265,8 @@ def y_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
     _back_and_forth(program, "y", _speeds(bench, accel, 2.0 * bench.stroke), accel, bench)
     recording = bench.run(program)
     signals = bench.signals(recording)
-    rows = _rows(signals, program, ["cruise"], (2,), bench.settle, moving=(2,))
+    rows = _rows(signals, program, ["cruise"], (2,), bench.settle, moving=(2,),
+                 pitch=_pitch(bench, 2))
     v = signals.velocity[rows, 2]
     ripple = _ripple(bench, signals, 2)[rows]
     fit = least_squares({"c_cy": ripple * np.sign(v), "c_y": ripple * v},
@@ -248,9 +283,10 @@ def x_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
     _back_and_forth(program, "x", _speeds(bench, accel, 2.0 * bench.stroke), accel, bench)
     recording = bench.run(program)
     signals = bench.signals(recording)
-    rows = _rows(signals, program, ["cruise"], (0, 1), bench.settle, moving=(0, 1))
     fits, estimates = {}, {}
     for axis, (coulomb, viscous) in enumerate((("c_c1", "c_g1"), ("c_c2", "c_g2"))):
+        rows = _rows(signals, program, ["cruise"], (0, 1), bench.settle, moving=(0, 1),
+                     pitch=_pitch(bench, axis))
         v = signals.velocity[rows, axis]
         ripple = _ripple(bench, signals, axis)[rows]
         fit = least_squares({coulomb: ripple * np.sign(v), viscous: ripple * v},
@@ -303,7 +339,10 @@ def yaw_constant_rate(bench: Bench, known: Known) -> ExperimentResult:
     signals = bench.signals(recording)
     rows = _rows(signals, program, ["cruise"], (0, 1), bench.settle, moving=(0, 1))
     target = _yaw_residual(signals, {**known, "c_b": Estimate(0.0, 0.0, "")}, bench=bench)[rows]
-    fit = least_squares({"c_b": signals.omega[rows], "offset": np.ones(len(rows))}, target)
+    # The carriages' Coulomb friction (L_b/2)(c_c1 + c_c2) sign(Θ̇) is 13 N m: a 1 % error in
+    # the c_c identified before would read as 3 % of c_b over these yaw rates unless fitted.
+    fit = least_squares({"c_b": signals.omega[rows], "offset": np.ones(len(rows)),
+                         "coulomb": np.sign(signals.omega[rows])}, target)
     return ExperimentResult(name, recording, program, {"torque": fit},
                             {"c_b": fit.estimate("c_b", name)})
 
@@ -325,7 +364,8 @@ def yaw_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     signals = bench.signals(recording)
     rows = _rows(signals, program, ["accelerate", "decelerate"], (0, 1), 0.0, moving=(0, 1))
     fit = least_squares({"J_theta": signals.alpha[rows], "offset": np.ones(len(rows))},
-                        _yaw_residual(signals, known, bench=bench)[rows])
+                        _yaw_residual(signals, known, bench=bench)[rows],
+                        instruments={"J_theta": signals.set_alpha[rows]})
     return ExperimentResult(name, recording, program, {"torque": fit},
                             {"J_theta": fit.estimate("J_theta", name)})
 
@@ -340,12 +380,15 @@ def x_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     rows = _rows(signals, program, ["accelerate", "decelerate"], (0, 1), 0.0, moving=(0, 1))
     friction = _carriage_friction(signals, known, bench)
     accel = signals.acceleration[rows, :2].mean(axis=1)
+    instrument = signals.set_acceleration[rows, :2].mean(axis=1)
     ones = np.ones(len(rows))
     total = least_squares({"M": accel, "offset": ones},
-                          (signals.force[:, :2].sum(axis=1) - friction.sum(axis=1))[rows])
+                          (signals.force[:, :2].sum(axis=1) - friction.sum(axis=1))[rows],
+                          instruments={"M": instrument})
     # (F1 - F2) L_b/2 = M12 Ẍ + J Θ̈ + c_b Θ̇ + K Θ, M12 = (m_1 - m_2) L_b/2 at Y = 0.
     coupling = least_squares({"M12": accel, "offset": ones},
-                             _yaw_residual(signals, known, known["J_theta"].value, bench)[rows])
+                             _yaw_residual(signals, known, known["J_theta"].value, bench)[rows],
+                             instruments={"M12": instrument})
     half = bench.rail_spacing / 2.0
     return ExperimentResult(name, recording, program, {"F1+F2": total, "torque": coupling},
                             {"M": total.estimate("M", name),
@@ -373,12 +416,15 @@ def y_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     rows = rows[np.abs(signals.acceleration[rows, :2].mean(axis=1)) < 0.05]  # X gliding
     ones = np.ones(len(rows))
     y_accel = signals.acceleration[rows, 2]
+    instrument = {"m_h": signals.set_acceleration[rows, 2]}
     payload = least_squares({"m_h": y_accel, "offset": ones},
-                            (signals.force[:, 2] - _friction(signals, known, 2, bench))[rows])
+                            (signals.force[:, 2] - _friction(signals, known, 2, bench))[rows],
+                            instruments=instrument)
     m_h = payload["m_h"]
     inertia = known["J_theta"].value + m_h * signals.position[:, 2] ** 2
     reaction = least_squares({"m_h d": y_accel, "offset": ones},
-                             _yaw_residual(signals, known, inertia, bench)[rows])
+                             _yaw_residual(signals, known, inertia, bench)[rows],
+                             instruments={"m_h d": instrument["m_h"]})
     moment = reaction.estimate("m_h d", name, scale=-1.0)
     d = Estimate(moment.value / m_h, moment.std_error / abs(m_h), name)
     return ExperimentResult(name, recording, program, {"Fy": payload, "torque": reaction},

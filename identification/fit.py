@@ -59,13 +59,21 @@ class Fit:
 
 
 def least_squares(columns: Mapping[str, np.ndarray], target: np.ndarray,
-                  plot: str | None = None) -> Fit:
+                  plot: str | None = None,
+                  instruments: Mapping[str, np.ndarray] | None = None) -> Fit:
     """Fits ``target`` as a linear combination of ``columns`` (name -> regressor).
 
     ``plot`` names the column a plot of the fit uses as abscissa (the first by default).
+    ``instruments`` (name -> instrument) makes it an instrumental-variable fit,
+    x = (Z^T A)^-1 Z^T b, for regressors measured with errors: an acceleration
+    differentiated from encoder counts, or disturbed by a base mode the
+    encoders see, biases least squares (errors in variables); the set-point's
+    acceleration is correlated with the true one and not with those errors.
+    A column without an instrument is its own.
 
     Raises:
-      ValueError: fewer samples than unknowns, or collinear regressors.
+      ValueError: fewer samples than unknowns, collinear regressors, or an
+        instrument for no column.
     """
     names = tuple(columns)
     a = np.column_stack([np.asarray(columns[name], dtype=float) for name in names])
@@ -76,13 +84,22 @@ def least_squares(columns: Mapping[str, np.ndarray], target: np.ndarray,
     scale = np.linalg.norm(a, axis=0)
     if np.any(scale == 0.0):
         raise ValueError(f"regressor '{names[int(np.argmin(scale))]}' is zero in every sample")
+    unknown = set(instruments or {}) - set(names)
+    if unknown:
+        raise ValueError(f"instrument for no regressor: {', '.join(sorted(unknown))}")
+    z = np.column_stack([np.asarray((instruments or {}).get(name, columns[name]), dtype=float)
+                         for name in names])
     x, _, rank, _ = np.linalg.lstsq(a / scale, b, rcond=None)
     if rank < p:
         raise ValueError(f"regressors {', '.join(names)} are collinear in this experiment")
+    if instruments:
+        x = np.linalg.solve(z.T @ (a / scale), z.T @ b)
     x = x / scale
     residual = b - a @ x
     sigma2 = float(residual @ residual) / (n - p)
-    covariance = sigma2 * np.linalg.inv(a.T @ a)
+    # IV: sigma^2 (Z^T A)^-1 Z^T Z (A^T Z)^-1; with Z = A the least-squares sigma^2 (A^T A)^-1.
+    za = np.linalg.inv(z.T @ a)
+    covariance = sigma2 * za @ (z.T @ z) @ za.T
     index = names.index(plot) if plot is not None else 0
     return Fit(names, x, np.sqrt(np.diag(covariance)), math.sqrt(float(np.mean(residual**2))), n,
                regressor=a[:, index], target=b, prediction=a @ x, plot=index)

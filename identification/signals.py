@@ -12,10 +12,12 @@ import dataclasses
 import math
 
 import numpy as np
+import scipy.signal
 
+from gantry_twin.models.realism import Drive
 from gantry_twin.twin import Recording
 
-__all__ = ["Signals", "coulomb_sign"]
+__all__ = ["Signals", "applied_force", "coulomb_sign"]
 
 STANDSTILL_M_S = 5e-3
 """Below this speed an axis counts as not sliding: its Coulomb friction is not c_c sign(v)."""
@@ -24,6 +26,25 @@ STANDSTILL_M_S = 5e-3
 def coulomb_sign(velocity: np.ndarray) -> np.ndarray:
     """sign(v), 0 within +-STANDSTILL_M_S where friction is not the sliding law."""
     return np.where(np.abs(velocity) < STANDSTILL_M_S, 0.0, np.sign(velocity))
+
+
+def applied_force(command: np.ndarray, drive: Drive, dt: float) -> np.ndarray:
+    """Mean force the drives apply over each tick's interval, N, shape of ``command``.
+
+    The command held over a period reaches the motor ``delay_ticks`` periods
+    late through a first-order force loop of time constant tau; over one
+    period the loop's output moves from f_k to f_k+1 = f_k + (u - f_k)(1 - e),
+    e = exp(-dt / tau), and its mean is u + (f_k - u) tau (1 - e) / dt, exact
+    for the held input. A constant-rate yaw experiment would otherwise read
+    the lag as damping: K tau (0.26 ms here) is 6 % of c_b1 + c_b2.
+    """
+    u = np.zeros_like(command)
+    u[drive.delay_ticks:] = command[: len(command) - drive.delay_ticks]
+    tau = drive.time_constant
+    decay = math.exp(-dt / tau)
+    # f_k = decay f_k-1 + (1 - decay) u_k-1: the loop's output at each interval's start.
+    start = scipy.signal.lfilter([0.0, 1.0 - decay], [1.0, -decay], u, axis=0)
+    return u + (start - u) * tau * (1.0 - decay) / dt
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,6 +60,9 @@ class Signals:
         acceleration, rad, rad/s, rad/s^2.
       torque: (F1 - F2) L_b/2 cos Θ, the motors' yaw torque, N m.
       rail_spacing: L_b, m (geometry, measured by the user).
+      set_acceleration, set_alpha: the set-point's mean acceleration over the
+        interval, m/s^2 (X1, X2, Y) and rad/s^2 (yaw): instruments for the
+        fits whose regressor is a measured acceleration.
     """
 
     time: np.ndarray
@@ -51,10 +75,12 @@ class Signals:
     alpha: np.ndarray
     torque: np.ndarray
     rail_spacing: float
+    set_acceleration: np.ndarray
+    set_alpha: np.ndarray
 
     @classmethod
     def from_recording(cls, recording: Recording, rail_spacing: float,
-                       interval: int = 1) -> Signals:
+                       interval: int = 1, drive: Drive | None = None) -> Signals:
         """Encoder positions and velocities and commanded forces only.
 
         Args:
@@ -64,6 +90,9 @@ class Signals:
             exactly with the mean acceleration (v_K+N - v_K) / (N dt), while
             the encoder noise in that acceleration falls as 1 / N: regressing
             on a noisy acceleration would bias every mass low.
+          drive: the drives' force loop and computation delay, as their settings
+            state them; the fits then see the force the drives applied
+            (:func:`applied_force`) instead of the command.
         """
         n = (recording.ticks - 1) // interval
         dt = float(recording.time[1] - recording.time[0]) * interval
@@ -73,7 +102,14 @@ class Signals:
         theta = 0.5 * (theta_k[1:] + theta_k[:-1])
         cos = np.cos(theta)
         omega_k = (vel[:, 0] - vel[:, 1]) / (rail_spacing * np.cos(theta_k))
-        force = recording.force[: n * interval].reshape(n, interval, 3).mean(axis=1)
+        dt_tick = float(recording.time[1] - recording.time[0])
+        force = recording.force if drive is None else applied_force(recording.force, drive,
+                                                                     dt_tick)
+        force = force[: n * interval].reshape(n, interval, 3).mean(axis=1)
+        ref_vel = recording.reference.velocity[edges]
+        ref_pos = recording.reference.position[edges]
+        ref_omega = (ref_vel[:, 0] - ref_vel[:, 1]) / (
+            rail_spacing * np.sqrt(1.0 - ((ref_pos[:, 0] - ref_pos[:, 1]) / rail_spacing) ** 2))
         return cls(
             time=recording.time[: n * interval : interval],
             force=force,
@@ -85,6 +121,8 @@ class Signals:
             alpha=np.diff(omega_k) / dt,
             torque=(force[:, 0] - force[:, 1]) * rail_spacing / 2.0 * cos,
             rail_spacing=rail_spacing,
+            set_acceleration=np.diff(ref_vel, axis=0) / dt,
+            set_alpha=np.diff(ref_omega) / dt,
         )
 
     def friction_torque(self, forces: np.ndarray) -> np.ndarray:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -157,24 +158,57 @@ def test_noise_level_is_the_parameter() -> None:
     assert spread == pytest.approx(noise, rel=0.2)
 
 
+class _Step(IndependentAxis):
+    def update(self, ref, meas):  # type: ignore[no-untyped-def]
+        return (100.0, 0.0, 0.0)
+
+
+def _short(ticks: int) -> Any:
+    reference = SCENARIOS["p2p-sync"].reference(1e4)
+    return dataclasses.replace(reference, time=reference.time[:ticks],
+                               position=reference.position[:ticks],
+                               velocity=reference.velocity[:ticks],
+                               acceleration=reference.acceleration[:ticks])
+
+
 def test_drive_force_lags_with_the_bandwidth_and_one_period_delay() -> None:
     drive = Drive(bandwidth_hz=500.0, delay_ticks=1)
     twin = GantryTwin(realism=Realism(drive=drive))
-
-    class Step(IndependentAxis):
-        def update(self, ref, meas):  # type: ignore[no-untyped-def]
-            return (100.0, 0.0, 0.0)
-
-    reference = SCENARIOS["p2p-sync"].reference(1e4)
-    reference = dataclasses.replace(reference, time=reference.time[:40],
-                                    position=reference.position[:40],
-                                    velocity=reference.velocity[:40],
-                                    acceleration=reference.acceleration[:40])
-    simulate(twin, Step(TABLE_I, 1e-4, twin.force_limits), reference)
-    # The command of tick 0 is applied from tick 1 on: 39 periods of lag at the end.
-    expected = 100.0 * (1.0 - math.exp(-39 * 1e-4 / drive.time_constant))
+    simulate(twin, _Step(TABLE_I, 1e-4, twin.force_limits), _short(40))
+    # The command of tick 0 reaches the loop at tick 1: at tick 39 its output has risen for
+    # 38 periods, and the motor applies the loop's mean over period 39.
+    tau, dt = drive.time_constant, 1e-4
+    start = 100.0 * (1.0 - math.exp(-38 * dt / tau))
+    expected = 100.0 + (start - 100.0) * tau * (1.0 - math.exp(-dt / tau)) / dt
     actual = twin.physics.named.data.actuator_force["F1"]
-    assert actual == pytest.approx(expected, rel=1e-3)
+    assert actual == pytest.approx(expected, rel=1e-9)
+
+
+class _BothSteps(IndependentAxis):
+    def update(self, ref, meas):  # type: ignore[no-untyped-def]
+        return (200.0, 200.0, 0.0)
+
+
+def test_drive_delays_the_motion_by_the_stated_lag() -> None:
+    """A force step on both carriages: the velocity ramp starts delay + tau later, no more."""
+    drive = Drive(bandwidth_hz=1000.0, delay_ticks=1)
+    starts = []
+    for realism in (Realism(), Realism(drive=drive)):
+        twin = GantryTwin(realism=realism)
+        recording = simulate(twin, _BothSteps(TABLE_I, 1e-4, twin.force_limits), _short(400))
+        late = slice(250, 390)
+        common = recording.velocity[late, :2].mean(axis=1)
+        slope, intercept = np.polyfit(recording.time[late], common, 1)
+        starts.append(-intercept / slope)
+    # v = [F (t - D - tau) - c_c (t - t_break)] / m late in the ramp; behind the lag the
+    # carriages break away D + delta later (delta: the loop reaching c_c), so the ramp's start
+    # moves by [F (D + tau) - c_c (D + delta)] / (F - c_c), 273 us here. Measured 285 us;
+    # MuJoCo's own filter dynamics gave 332 us.
+    tau, delay, force = drive.time_constant, 1e-4, 200.0
+    coulomb = 0.5 * (TABLE_I.c_c1 + TABLE_I.c_c2)
+    delta = -tau * math.log(1.0 - coulomb / force)
+    shift = (force * (delay + tau) - coulomb * (delay + delta)) / (force - coulomb)
+    assert starts[1] - starts[0] == pytest.approx(shift, abs=15e-6)
 
 
 @pytest.mark.parametrize("saturation", [None, Saturation(peak_force=(50.0, 50.0, 50.0))])

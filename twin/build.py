@@ -151,7 +151,8 @@ ACTUATORS = ("F1", "F2", "Fy")
 
 
 def apply_realism(spec: mujoco.MjSpec, realism: Realism) -> None:
-    """Adds the base joint, the drives' first-order lag and the force clamp, in place.
+    """Adds the base joint and the force clamp, in place (the drives' force loop runs in
+    the control loop: ``twin.plant.ForceLoop``).
 
     Without saturation the motors are ideal force sources (no ctrl clamp);
     their ctrlrange still states the drive ratings the controllers use.
@@ -168,9 +169,6 @@ def apply_realism(spec: mujoco.MjSpec, realism: Realism) -> None:
             key.qpos = [0.0, *key.qpos]  # base_x is the first joint of the tree
     for index, name in enumerate(ACTUATORS):
         actuator = spec.actuator(name)
-        if realism.drive is not None:
-            actuator.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
-            actuator.dynprm[0] = realism.drive.time_constant
         if realism.saturation is None:
             actuator.ctrllimited = actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
         else:

@@ -1,11 +1,13 @@
 """The realism phenomena that act in the control loop rather than in the MJCF.
 
-The base mode, the force loop's lag and saturation are MJCF structure
+The base mode and saturation are MJCF structure
 (``twin.build.apply_realism``). What is here runs from the control callback:
 
 - :class:`Encoders`: quantised, noisy readings and velocities by backward
   difference, once per tick;
 - :class:`CommandDelay`: the drives apply a command whole control periods late;
+- :class:`ForceLoop`: the drives' first-order force loop, applied as its exact
+  mean over each control period;
 - :class:`AxisForces`: detent force and the position-dependent part of the
   friction, evaluated at every integrator stage (RK4 calls the hook at each),
   written to ``qfrc_applied`` (and, with MuJoCo's soft friction, ``dof_frictionloss``).
@@ -28,7 +30,7 @@ from .lugre import LuGreFriction
 
 FrictionLaw = IdealCoulomb | LuGreFriction
 
-__all__ = ["JOINTS", "AxisForces", "CommandDelay", "Encoders"]
+__all__ = ["JOINTS", "AxisForces", "CommandDelay", "Encoders", "ForceLoop"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -67,6 +69,32 @@ class CommandDelay:
         """Enters this tick's command; returns the one the drives apply now."""
         self._line.append(force)
         return self._line.popleft()
+
+
+class ForceLoop:
+    """The drives: ``delay_ticks`` periods of computation delay, then a first-order force loop.
+
+    Over one control period of held input u the loop's output moves from f_k
+    to f_k+1 = u + (f_k - u) e, e = exp(-dt / tau); the motors apply its mean
+    over the period, u + (f_k - u) tau (1 - e) / dt, so the impulse of every
+    period is the continuous loop's. (MuJoCo's filter dynamics would apply the
+    period's starting value instead under RK4: 73 us more lag than the stated
+    one at 1 kHz, which the identification would read as yaw damping.)
+    """
+
+    def __init__(self, delay_ticks: int, time_constant: float, dt: float) -> None:
+        self._delay = CommandDelay(delay_ticks) if delay_ticks else None
+        self._decay = math.exp(-dt / time_constant)
+        self._mean = time_constant * (1.0 - self._decay) / dt
+        self._state = [0.0, 0.0, 0.0]
+
+    def push(self, force: list[float]) -> list[float]:
+        """Enters this tick's command; returns the mean force the motors apply until the next."""
+        u = force if self._delay is None else self._delay.push(force)
+        state, decay, mean = self._state, self._decay, self._mean
+        applied = [u[i] + (state[i] - u[i]) * mean for i in range(3)]
+        self._state = [u[i] + (state[i] - u[i]) * decay for i in range(3)]
+        return applied
 
 
 class AxisForces:

@@ -29,7 +29,7 @@ from . import interrupt
 from .build import ACTUATORS
 from .injection import Injection
 from .machine import GantryTwin
-from .plant import JOINTS, AxisForces, CommandDelay, Encoders
+from .plant import JOINTS, AxisForces, Encoders, ForceLoop
 from .supervision import AXES, Fault, Limits, Supervisor, Trip
 
 __all__ = [
@@ -247,8 +247,9 @@ def _loop(twin: GantryTwin, controller: Controller, reference: Reference, dt: fl
     if realism.encoder is not None:
         noise = twin.rng.normal(0.0, realism.encoder.noise, (n, 3))
         loop.read = Encoders(realism.encoder, noise, dt).read
-    if realism.drive is not None and realism.drive.delay_ticks:
-        loop.delay = CommandDelay(realism.drive.delay_ticks).push
+    if realism.drive is not None:
+        drive = realism.drive
+        loop.delay = ForceLoop(drive.delay_ticks, drive.time_constant, dt).push
     if limits is not None:
         loop.check = Supervisor(limits, twin.force_limits, dt).check
     forces = None

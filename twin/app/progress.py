@@ -45,10 +45,11 @@ def identify_with_progress(params: GantryParameters, realism: Realism = EXACT,
     from gantry_twin.identification import EXPERIMENTS, Bench, run_campaign
     from gantry_twin.twin.machine import GantryTwin
 
-    # Noisy encoders: fit 2 ms means (20 ticks), as an engineer filters such data.
+    # Noisy encoders: fit 2 ms means (20 ticks), as an engineer filters such data. The
+    # drives' force-loop bandwidth and delay are their settings, known like their ratings.
     interval = 1 if realism.encoder is None else 20
     bench = Bench(GantryTwin(params, realism=realism, seed=seed), params.L_b, params.L_h,
-                  interval=interval, compensation=compensation)
+                  interval=interval, compensation=compensation, drive=realism.drive)
     return with_progress(len(EXPERIMENTS), "identification", "experiment",
                           lambda done: run_campaign(bench, progress=done))
 
