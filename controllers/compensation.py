@@ -1,15 +1,23 @@
 """Detent and friction maps fed forward, as industrial linear-motor drives do.
 
 A compensation file holds, per axis, the detent (cogging) force as a Fourier
-series in the axis position (its pitch identified from data, two harmonics)
-and the friction's variation along the stroke as a relative ripple. Any
-controller, built-in or a user's, gets them as an additive feedforward
-evaluated at the measured position (:class:`Compensated`):
+series in the axis position (its pitch identified from data, two harmonics),
+the friction's variation along the stroke as a relative ripple, and
+optionally the friction's dynamics (LuGre: pre-sliding and Stribeck) and the
+drives' lag. Any controller, built-in or a user's, gets them as an additive
+feedforward (:class:`Compensated`):
 
     F_i += -F_detent,i(q_i) + (ripple_i(q_i) - 1) (c_c,i sign(v) + c_g,i v)
 
 with q_i the encoder, v the set-point velocity (the sign the controllers'
 own Coulomb feedforward uses) and c_c, c_g what the controller believes.
+With a ``[lugre.AXIS]`` table the Coulomb term c_c sign(v) is replaced by the
+LuGre friction of a bristle state driven by the set-point (the break-away
+force builds up over the pre-sliding micrometres instead of jumping, and
+stays near the static level while the set-point is slower than the Stribeck
+velocity). With ``[drive] lead_s`` a controller that exposes its feedforward
+(``feedforward(ref)``, as the built-ins do) has it advanced by the drives'
+delay and force-loop time constant: F_ff + lead dF_ff/dt.
 """
 
 from __future__ import annotations
@@ -21,13 +29,13 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from gantry_twin.models import GantryParameters
-from gantry_twin.models.validation import POSITIVE, check_number, read_toml
+from gantry_twin.models.validation import NON_NEGATIVE, POSITIVE, check_number, read_toml
 
 from .base import Controller
 from .kit import coulomb
 
 __all__ = ["AXES", "Compensated", "Compensation", "CompensationFileError", "DetentMap",
-           "FrictionMap", "load_compensation", "save_compensation"]
+           "FrictionDynamics", "FrictionMap", "load_compensation", "save_compensation"]
 
 AXES = ("X1", "X2", "Y")
 _TWO_PI = 2.0 * math.pi
@@ -84,49 +92,145 @@ class FrictionMap:
 
 
 @dataclasses.dataclass(frozen=True)
+class FrictionDynamics:
+    """LuGre friction of one axis: dz/dt = v - sigma0 |v| z / g(v),
+    g(v) = c_c (1 + (static_ratio - 1) exp(-(v / stribeck)^2)), F = sigma0 z + sigma1 dz/dt.
+
+    c_c is what the controller believes (Table I's or the identified value): the
+    feedforward then replaces its Coulomb term with the same level, reshaped.
+
+    Attributes:
+      static_ratio: break-away over Coulomb force, 1.
+      stribeck_m_s: Stribeck velocity, m/s. stiffness_N_m: sigma0, N/m.
+      damping_N_s_m: sigma1, N s/m.
+    """
+
+    static_ratio: float
+    stribeck_m_s: float
+    stiffness_N_m: float
+    damping_N_s_m: float
+
+    def __post_init__(self) -> None:
+        for key in ("stribeck_m_s", "stiffness_N_m"):
+            check_number(key, getattr(self, key), POSITIVE)
+        check_number("damping_N_s_m", self.damping_N_s_m, NON_NEGATIVE)
+        if not check_number("static_ratio", self.static_ratio) >= 1.0:
+            raise ValueError(f"'static_ratio' must be >= 1, got {self.static_ratio!r}")
+
+    def level(self, coulomb: float, v: float) -> float:
+        """g(v) for the Coulomb force ``coulomb``, N."""
+        return coulomb * (1.0 + (self.static_ratio - 1.0)
+                          * math.exp(-(v / self.stribeck_m_s) ** 2))
+
+    def advance(self, z: float, dq: float, g: float) -> float:
+        """The bristle state after a displacement ``dq`` (m) at level ``g``: exact for g held."""
+        if dq == 0.0:
+            return z
+        steady = math.copysign(g / self.stiffness_N_m, dq)
+        return steady + (z - steady) * math.exp(-self.stiffness_N_m * abs(dq) / g)
+
+
+@dataclasses.dataclass(frozen=True)
 class Compensation:
-    """Per-axis maps (None: that axis has none), X1, X2, Y."""
+    """Per-axis maps (None: that axis has none), X1, X2, Y; the feedforward lead, s."""
 
     cogging: tuple[DetentMap | None, DetentMap | None, DetentMap | None] = (None, None, None)
     friction: tuple[FrictionMap | None, FrictionMap | None, FrictionMap | None] = (
         None, None, None)
+    lugre: tuple[FrictionDynamics | None, FrictionDynamics | None,
+                 FrictionDynamics | None] = (None, None, None)
+    lead_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_number("lead_s", self.lead_s, NON_NEGATIVE)
 
     def as_dict(self) -> dict[str, Any]:
-        """``{"cogging": {axis: {...}}, "friction": {axis: {...}}}``, axes without maps left out."""
-        return {kind: {axis: dataclasses.asdict(m) for axis, m in zip(AXES, maps, strict=True)
-                       if m is not None}
-                for kind, maps in (("cogging", self.cogging), ("friction", self.friction))}
+        """``{"cogging": {axis: {...}}, "friction": {...}, "lugre": {...}, "drive": {...}}``,
+        axes without maps left out."""
+        out: dict[str, Any] = {
+            kind: {axis: dataclasses.asdict(m) for axis, m in zip(AXES, maps, strict=True)
+                   if m is not None}
+            for kind, maps in (("cogging", self.cogging), ("friction", self.friction),
+                               ("lugre", self.lugre))}
+        out["drive"] = {"lead_s": self.lead_s}
+        return out
 
 
 class Compensated:
-    """``controller`` with the maps of ``compensation`` added to its forces."""
+    """``controller`` with the maps of ``compensation`` added to its forces.
+
+    Args:
+      controller: any controller. compensation: what to feed forward.
+      params: what the controller believes (its c_c and c_g).
+      dt: control period, s (the bristle states and the lead need it).
+    """
 
     def __init__(self, controller: Controller, compensation: Compensation,
-                 params: GantryParameters) -> None:
+                 params: GantryParameters, dt: float = 1e-4) -> None:
         self._controller = controller
         self.name = controller.name
         self.loops = getattr(controller, "loops", ())
-        self.design = getattr(controller, "design", "") + "; detent and friction maps fed forward"
+        self.design = getattr(controller, "design", "") + "; " + _describe(compensation)
         self._cogging = compensation.cogging
         self._friction = compensation.friction
+        self._lugre = compensation.lugre
         self._coulomb = (params.c_c1, params.c_c2, params.c_cy)
         self._viscous = (params.c_g1, params.c_g2, params.c_y)
+        self._dt = dt
+        feedforward = getattr(controller, "feedforward", None)
+        self._feedforward = feedforward if compensation.lead_s > 0.0 else None
+        self._lead = compensation.lead_s / dt
+        self._last_ff: tuple[float, float, float] | None = None
+        self._z = [0.0, 0.0, 0.0]
 
     def reset(self) -> None:
         self._controller.reset()
+        self._last_ff = None
+        self._z = [0.0, 0.0, 0.0]
 
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         forces = list(self._controller.update(ref, meas))
+        if self._feedforward is not None:
+            ff = self._feedforward(ref)
+            if self._last_ff is not None:
+                for i in range(3):
+                    forces[i] += self._lead * (ff[i] - self._last_ff[i])
+            self._last_ff = ff
         for i in range(3):
             detent, ripple = self._cogging[i], self._friction[i]
-            q = meas[i]
+            q, v = meas[i], ref[3 + i]
+            factor = 1.0 if ripple is None else ripple.factor(q)
             if detent is not None:
                 forces[i] -= detent.force(q)
             if ripple is not None:
-                v = ref[3 + i]
-                forces[i] += (ripple.factor(q) - 1.0) * (coulomb(self._coulomb[i], v)
-                                                         + self._viscous[i] * v)
+                forces[i] += (factor - 1.0) * (coulomb(self._coulomb[i], v)
+                                               + self._viscous[i] * v)
+            if self._lugre[i] is not None:
+                forces[i] += self._bristles(i, v + 0.5 * ref[6 + i] * self._dt, factor)
         return forces[0], forces[1], forces[2]
+
+    def _bristles(self, i: int, v: float, factor: float) -> float:
+        """LuGre friction over this hold interval less the Coulomb force fed so far,
+        factor c_c sign(v) (the controller's term and the ripple's); the ripple
+        ``factor`` scales the bristles' level like the Coulomb level."""
+        model = self._lugre[i]
+        assert model is not None
+        coulomb_i = factor * self._coulomb[i]
+        z0 = self._z[i]
+        z1 = model.advance(z0, v * self._dt, model.level(coulomb_i, v))
+        self._z[i] = z1
+        friction = (model.stiffness_N_m * 0.5 * (z0 + z1)
+                    + model.damping_N_s_m * (z1 - z0) / self._dt)
+        return friction - coulomb(coulomb_i, v)
+
+
+def _describe(compensation: Compensation) -> str:
+    parts = ["detent and friction maps fed forward"]
+    if any(m is not None for m in compensation.lugre):
+        parts.append("LuGre friction feedforward")
+    if compensation.lead_s > 0.0:
+        parts.append(f"feedforward led by {compensation.lead_s * 1e6:.0f} us")
+    return ", ".join(parts)
 
 
 _COMMENTS = {
@@ -138,6 +242,11 @@ _COMMENTS = {
     ("friction", "wavelength_m"): "spatial period of the friction's variation, m",
     ("friction", "amplitude"): "relative variation of c_c and c_g: c(q) = c (1 + a sin(...)), 1",
     ("friction", "phase_rad"): "its phase at q = 0: sin(2 pi q / wavelength + phase), rad",
+    ("lugre", "static_ratio"): "break-away over Coulomb force, 1",
+    ("lugre", "stribeck_m_s"): "Stribeck velocity, m/s",
+    ("lugre", "stiffness_N_m"): "bristle stiffness sigma0 (pre-sliding), N/m",
+    ("lugre", "damping_N_s_m"): "bristle damping sigma1, N s/m",
+    ("drive", "lead_s"): "feedforward lead: the drives' delay plus force-loop time constant, s",
 }
 
 
@@ -147,6 +256,11 @@ def save_compensation(compensation: Compensation, path: str | pathlib.Path,
     lines = ["# Detent and friction maps fed forward by gantry-twin (--compensation FILE).",
              *(f"# {line}" for line in source.splitlines() if line)]
     for kind, maps in compensation.as_dict().items():
+        if kind == "drive":
+            lines.append("\n[drive]")
+            lines.extend(f"{key} = {float(value)!r}  # {_COMMENTS[kind, key]}"
+                         for key, value in maps.items())
+            continue
         for axis, values in maps.items():
             lines.append(f"\n[{kind}.{axis}]")
             for key, value in values.items():
@@ -165,12 +279,19 @@ def load_compensation(path: str | pathlib.Path) -> Compensation:
 
 
 def _parse(values: Mapping[str, Any]) -> Compensation:
-    unknown = set(values) - {"cogging", "friction"}
+    unknown = set(values) - {"cogging", "friction", "lugre", "drive"}
     if unknown:
-        raise ValueError(f"unknown table '{sorted(unknown)[0]}' (known: cogging, friction)")
-    out: dict[str, list[Any]] = {"cogging": [None] * 3, "friction": [None] * 3}
-    kinds = {"cogging": DetentMap, "friction": FrictionMap}
+        raise ValueError(f"unknown table '{sorted(unknown)[0]}' "
+                         "(known: cogging, friction, lugre, drive)")
+    out: dict[str, list[Any]] = {"cogging": [None] * 3, "friction": [None] * 3,
+                                 "lugre": [None] * 3}
+    kinds = {"cogging": DetentMap, "friction": FrictionMap, "lugre": FrictionDynamics}
+    drive = values.get("drive", {})
+    if not isinstance(drive, dict) or set(drive) - {"lead_s"}:
+        raise ValueError("[drive] holds one key, 'lead_s'")
     for kind, table in values.items():
+        if kind == "drive":
+            continue
         if not isinstance(table, dict):
             raise ValueError(f"[{kind}] must hold tables per axis ({', '.join(AXES)})")
         for axis, keys in table.items():
@@ -192,4 +313,5 @@ def _parse(values: Mapping[str, Any]) -> Compensation:
                 out[kind][AXES.index(axis)] = kinds[kind](**keys)
             except ValueError as error:
                 raise ValueError(f"[{kind}.{axis}] {error}") from None
-    return Compensation(tuple(out["cogging"]), tuple(out["friction"]))  # type: ignore[arg-type]
+    return Compensation(tuple(out["cogging"]), tuple(out["friction"]),  # type: ignore[arg-type]
+                        tuple(out["lugre"]), drive.get("lead_s", 0.0))  # type: ignore[arg-type]

@@ -56,6 +56,10 @@ class Decoupled(FeedbackLoops):
         """Modal coupling φ12 at payload position ``y`` (m), m."""
         return self._model.modal.phi12(y)
 
+    def feedforward(self, ref: Sequence[float]) -> tuple[float, float, float]:
+        """The tick's model-inversion feedforward alone (F1, F2, Fy), N."""
+        return self._model.forces(ref)
+
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         """Forces (F1, F2, Fy) in N (see ``controllers.base.Controller``)."""
         ff1, ff2, phi, inertia = self._model.modal_forces(ref)

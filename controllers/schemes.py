@@ -150,6 +150,10 @@ class YawLoop(FeedbackLoops):
         self._inv_length = 1.0 / params.L_b
         self._limits = tuple(force_limits)
 
+    def feedforward(self, ref: Sequence[float]) -> tuple[float, float, float]:
+        """The tick's per-axis feedforward alone (F1, F2, Fy), N."""
+        return self._feedforward.forces(ref)
+
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         """Forces (F1, F2, Fy) in N (see ``controllers.base.Controller``)."""
         e_x, e_theta, r_x, r_theta = common_yaw_errors(ref, meas, self._inv_length)

@@ -96,6 +96,8 @@ class UserController:
         self.loops = tuple(getattr(inner, "loops", ()))
         self.design: str = str(getattr(inner, "design", f"user controller {spec}"))
         self._update = inner.update
+        if callable(getattr(inner, "feedforward", None)):
+            self.feedforward = inner.feedforward  # the compensation's lead advances it
 
     def reset(self) -> None:
         """The user's reset."""

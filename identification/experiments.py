@@ -94,9 +94,13 @@ class Bench:
         """What the fits see of ``recording``, averaged over ``interval`` ticks; with a
         ``compensation`` (maps identified first) the detent force at each encoder reading
         is taken out of the commanded forces, so no window needs to average it out."""
+        return self.signals_at(recording, self.interval)
+
+    def signals_at(self, recording: Recording, interval: int) -> Signals:
+        """:meth:`signals` averaged over ``interval`` ticks."""
         if self.compensation is not None:
             recording = _without_detent(recording, self.compensation)
-        return Signals.from_recording(recording, self.rail_spacing, self.interval, self.drive)
+        return Signals.from_recording(recording, self.rail_spacing, interval, self.drive)
 
     def cycle_accelerations(self, travel: float) -> tuple[float, ...]:
         """Accelerations of constant-acceleration cycles over ``travel`` (m) within the limits.

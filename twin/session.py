@@ -91,7 +91,8 @@ def run_scenario(scenario: Scenario, controller: str | Controller = "independent
         controller = make_controller(controller, model_params or params,
                                      1.0 / control_rate_hz, twin.force_limits, bandwidth)
     if compensation is not None:
-        controller = Compensated(controller, compensation, model_params or params)
+        controller = Compensated(controller, compensation, model_params or params,
+                                 1.0 / control_rate_hz)
     reference = scenario.reference(control_rate_hz)
     if injection is not None and injection.time > reference.time[-1]:
         raise ValueError(f"--inject {injection.name}@{injection.time:g}: after the scenario's "
@@ -141,7 +142,7 @@ def measure_loops(controller: str | Controller = "independent", *,
         controller = make_controller(controller, believed, dt, twin.force_limits, bandwidth)
     design = crossovers(controller, believed, dt, y)
     if compensation is not None:
-        controller = Compensated(controller, compensation, believed)
+        controller = Compensated(controller, compensation, believed, dt)
     data = measure_frf(twin, controller, y, excitation, control_rate_hz)
     if data.fault is not None:
         raise FrfRunError(data.fault)

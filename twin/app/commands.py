@@ -228,20 +228,22 @@ def _identify_maps(args: argparse.Namespace, params: Any, machine: dict[str, Any
     the campaign's estimators then take the maps into account."""
     from gantry_twin.controllers.compensation import save_compensation
     from gantry_twin.identification.experiments import Bench
-    from gantry_twin.identification.maps import identify_maps
+    from gantry_twin.identification.presliding import identify_compensation
     from gantry_twin.twin.machine import GantryTwin
 
     twin = GantryTwin(params, **machine)
-    print("detent and friction maps (traverses at 40 mm/s forth and back):", flush=True)
-    fits = identify_maps(Bench(twin, params.L_b, params.L_h))
-    document = fits.as_json(machine["realism"])
+    print("detent and friction maps (traverses at 40 mm/s forth and back), friction dynamics "
+          "(moves at 0.25-16 mm/s):", flush=True)
+    compensation, document = identify_compensation(
+        Bench(twin, params.L_b, params.L_h, drive=machine["realism"].drive))
     tables.print_maps(document)
     if args.save_compensation is not None:
-        save_compensation(fits.compensation, args.save_compensation,
-                          "identified by gantry-twin identify from traverses at 40 mm/s")
+        save_compensation(compensation, args.save_compensation,
+                          "identified by gantry-twin identify: traverses at 40 mm/s, moves at "
+                          "0.25-16 mm/s, the drives' settings")
         print(f"wrote {args.save_compensation}")
     print()
-    return fits.compensation, document
+    return compensation, document
 
 
 def cmd_validate(args: argparse.Namespace) -> int:

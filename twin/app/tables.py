@@ -178,7 +178,18 @@ def print_maps(document: dict[str, Any]) -> None:
                      f"{100 * entry['amplitude']:.2f} % over {entry['wavelength_m'] * 1e3:.1f} mm"
                      + (f" (true {100 * true['amplitude']:.2f} % over "
                         f"{true['wavelength_m'] * 1e3:.1f} mm)" if true else "")))
+    for axis, entry in document.get("lugre", {}).items():
+        rows.append((f"{axis} LuGre", _lugre_text(entry)
+                     + (f" (true {_lugre_text(entry['true'])})" if "true" in entry else "")))
+    if document.get("drive", {}).get("lead_s"):
+        rows.append(("feedforward lead", f"{document['drive']['lead_s'] * 1e6:.0f} us"))
     print_table(rows)
+
+
+def _lugre_text(entry: dict[str, Any]) -> str:
+    return (f"static x{entry['static_ratio']:.3f}, Stribeck "
+            f"{entry['stribeck_m_s'] * 1e3:.2f} mm/s, sigma0 {entry['stiffness_N_m']:.3g} N/m, "
+            f"sigma1 {entry['damping_N_s_m']:.3g} N s/m")
 
 
 def print_fidelity(report: dict[str, Any]) -> None:
