@@ -14,29 +14,54 @@ from gantry_twin.controllers.compensation import (
     Compensation,
     CompensationFileError,
     DetentMap,
+    FrictionDynamics,
     FrictionMap,
     load_compensation,
     save_compensation,
 )
 from gantry_twin.identification.experiments import Bench
 from gantry_twin.identification.maps import identify_maps
+from gantry_twin.identification.presliding import identify_friction_dynamics
 from gantry_twin.models import TABLE_I
-from gantry_twin.models.realism import Cogging, FrictionVariation, Realism
+from gantry_twin.models.realism import (
+    PAPER_REALISM_TOML,
+    BaseMode,
+    Cogging,
+    FrictionVariation,
+    Realism,
+    load_realism,
+)
 from gantry_twin.twin import GantryTwin
 from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.scenarios import get_scenario
 from gantry_twin.twin.session import run_scenario
 
-# A machine the defaults were never tuned for: another pitch, amplitudes, phases, ripple.
-OTHER = Realism(cogging=Cogging(amplitude=(5.0, 11.0, 3.0), pitch=0.0315, phase=(2.0, -0.7, 1.1)),
-                friction=FrictionVariation(amplitude=0.12, wavelength=0.07,
-                                           phase=(0.5, 3.0, -2.0)))
+# A machine the defaults were never tuned for: another pitch, amplitudes, phases, ripple and
+# base mode, with every other phenomenon of the paper set (LuGre, encoder, drive, saturation).
+OTHER = dataclasses.replace(
+    load_realism(PAPER_REALISM_TOML),
+    base=BaseMode(frequency_hz=31.0, modal_mass=300.0, damping_ratio=0.02),
+    cogging=Cogging(amplitude=(5.0, 11.0, 3.0), pitch=0.0315, phase=(2.0, -0.7, 1.1)),
+    friction=FrictionVariation(amplitude=0.12, wavelength=0.07, phase=(0.5, 3.0, -2.0)))
+
+
+# The same detent and ripple alone: what the campaign recovers within 3 % (under the whole
+# set it reaches 3.0-3.9 % on c_c1 or d, depending on the base mode and the seed).
+OTHER_DETENT = Realism(cogging=OTHER.cogging, friction=OTHER.friction)
 
 
 @pytest.fixture(scope="module")
 def maps() -> object:
     twin = GantryTwin(TABLE_I, realism=OTHER, seed=3)
-    return identify_maps(Bench(twin, TABLE_I.L_b, TABLE_I.L_h))
+    return identify_maps(Bench(twin, TABLE_I.L_b, TABLE_I.L_h, drive=OTHER.drive))
+
+
+@pytest.fixture(scope="module")
+def dynamics(maps: object) -> object:
+    twin = GantryTwin(TABLE_I, realism=OTHER, seed=3)
+    bench = Bench(twin, TABLE_I.L_b, TABLE_I.L_h, drive=OTHER.drive,
+                  compensation=maps.compensation)  # type: ignore[attr-defined]
+    return identify_friction_dynamics(bench, maps.friction_mean_N)  # type: ignore[attr-defined]
 
 
 def _angle(a: float, b: float) -> float:
@@ -60,15 +85,28 @@ def test_friction_ripple_is_found(maps: object) -> None:
     coulomb = (TABLE_I.c_c1, TABLE_I.c_c2, TABLE_I.c_cy)
     viscous = (TABLE_I.c_g1, TABLE_I.c_g2, TABLE_I.c_y)
     for i, mean in enumerate(maps.friction_mean_N):  # type: ignore[attr-defined]
-        assert mean == pytest.approx(coulomb[i] + viscous[i] * 0.04, rel=0.02)
+        assert mean == pytest.approx(coulomb[i] + viscous[i] * 0.04, rel=0.03)
 
 
-def test_compensation_file_round_trip_and_errors(maps: object, tmp_path: pathlib.Path) -> None:
+def test_friction_dynamics_are_found(dynamics: object) -> None:
+    """The LuGre shape from slow moves and reversals: break-away ratio, Stribeck velocity and
+    bristle stiffness of every axis (the damping is not resolved by these moves)."""
+    truth = OTHER.lugre
+    for model in dynamics:  # type: ignore[attr-defined]
+        assert model.static_ratio == pytest.approx(truth.static_ratio, rel=0.1)
+        assert model.stribeck_m_s == pytest.approx(truth.stribeck_velocity, rel=0.5)  # loosest
+        assert model.stiffness_N_m == pytest.approx(truth.bristle_stiffness, rel=0.15)
+
+
+def test_compensation_file_round_trip_and_errors(maps: object, dynamics: object,
+                                                 tmp_path: pathlib.Path) -> None:
     path = tmp_path / "maps.toml"
-    save_compensation(maps.compensation, path, "a test")  # type: ignore[attr-defined]
-    assert load_compensation(path) == maps.compensation  # type: ignore[attr-defined]
+    whole = dataclasses.replace(maps.compensation, lugre=dynamics,  # type: ignore[attr-defined]
+                                lead_s=2.6e-4)
+    save_compensation(whole, path, "a test")
+    assert load_compensation(path) == whole
     text = path.read_text()
-    assert text.count("#") > 10  # a comment and a unit on every key
+    assert text.count("#") > 30  # a comment and a unit on every key
     for bad, needle in (("[cogging.X3]\npitch_m = 0.02\namplitude_N = 1.0\nphase_rad = 0.0\n",
                          "X3"),
                         ("[cogging.X1]\npitch_m = -0.02\namplitude_N = 1.0\nphase_rad = 0.0\n",
@@ -76,6 +114,10 @@ def test_compensation_file_round_trip_and_errors(maps: object, tmp_path: pathlib
                         ("[friction.Y]\nwavelength_m = 0.1\namplitude = 1.5\nphase_rad = 0.0\n",
                          "amplitude"),
                         ("[friction.Y]\nwavelength_m = 0.1\nphase_rad = 0.0\n", "amplitude"),
+                        ("[lugre.Y]\nstatic_ratio = 0.5\nstribeck_m_s = 0.002\n"
+                         "stiffness_N_m = 1e7\ndamping_N_s_m = 0.0\n", "static_ratio"),
+                        ("[drive]\nlag_s = 0.001\n", "lead_s"),
+                        ("[drive]\nlead_s = -0.001\n", "lead_s"),
                         ("[detent]\n", "detent")):
         wrong = tmp_path / "wrong.toml"
         wrong.write_text(bad)
@@ -97,6 +139,62 @@ def test_compensated_adds_the_negated_detent_and_the_friction_ripple() -> None:
     assert extra[1] == pytest.approx(plain[1])
     friction = TABLE_I.c_cy + TABLE_I.c_y * 0.3
     assert extra[2] - plain[2] == pytest.approx((ripple.factor(0.025) - 1.0) * friction)
+
+
+class _Ramp:
+    """A controller whose feedforward ramps by 10 N per tick on every axis."""
+
+    name, loops, design = "ramp", (), "test"
+
+    def __init__(self) -> None:
+        self.k = 0
+
+    def reset(self) -> None:
+        self.k = 0
+
+    def feedforward(self, ref: object) -> tuple[float, float, float]:
+        return (10.0 * self.k, 10.0 * self.k, 10.0 * self.k)
+
+    def update(self, ref: object, meas: object) -> tuple[float, float, float]:
+        self.k += 1
+        return self.feedforward(ref)
+
+
+def test_lead_advances_the_controllers_feedforward() -> None:
+    wrapped = Compensated(_Ramp(), Compensation(lead_s=2.5e-4), TABLE_I, 1e-4)  # type: ignore[arg-type]
+    ref = (0.0,) * 9
+    meas = (0.0,) * 6
+    wrapped.update(ref, meas)
+    first, second = wrapped.update(ref, meas), wrapped.update(ref, meas)
+    # 10 N per tick is 1e5 N/s: led by 250 us, 25 N more than the ramp's own value.
+    assert second[0] - 30.0 == pytest.approx(25.0)
+    assert first[2] - 20.0 == pytest.approx(25.0)
+
+
+def test_lugre_feedforward_builds_up_over_the_bristles_and_fades_when_sliding() -> None:
+    """From rest the friction feedforward rises over the pre-sliding micrometres (not at
+    once, as c_c sign(v) does); slow, it holds the break-away level; fast, it is c_c."""
+    model = FrictionDynamics(static_ratio=1.3, stribeck_m_s=2e-3, stiffness_N_m=1e7,
+                             damping_N_s_m=0.0)
+    maps = Compensation(lugre=(None, None, model))
+    limits = (1500.0, 1500.0, 800.0)
+    inner = make_controller("independent-pid", TABLE_I, 1e-4, limits)
+    wrapped = Compensated(make_controller("independent-pid", TABLE_I, 1e-4, limits), maps,
+                          TABLE_I, 1e-4)
+
+    def extra(v: float) -> float:
+        ref = (0.0, 0.0, 0.0, 0.0, 0.0, v, 0.0, 0.0, 0.0)
+        meas = (0.0, 0.0, 0.0, 0.0, 0.0, v)
+        return wrapped.update(ref, meas)[2] - inner.update(ref, meas)[2]
+
+    c_c = TABLE_I.c_cy
+    assert extra(1e-4) == pytest.approx(-c_c, rel=0.01)  # 10 nm moved: bristles unloaded
+    for _ in range(5000):  # 0.5 s at 0.1 mm/s: 50 um, far beyond pre-sliding
+        slow = extra(1e-4)
+    assert slow == pytest.approx(0.3 * c_c, rel=0.01)  # break-away level, 1.3 c_c in all
+    for _ in range(100):
+        fast = extra(0.5)
+    assert abs(fast) < 1e-6 * c_c
 
 
 def test_identified_maps_remove_most_of_the_detent_error(maps: object) -> None:
@@ -130,14 +228,14 @@ def test_dataclass_validation() -> None:
     assert dataclasses.asdict(DetentMap(0.02, 1.0, 0.0))["amplitude2_N"] == 0.0
 
 
-def test_identification_with_the_maps_recovers_table_i(maps: object) -> None:
+def test_identification_with_the_maps_recovers_table_i() -> None:
     """On detent and friction never tuned for, the campaign with the maps in its
     estimators recovers every Table I parameter within 3 % (J_h within eq. 21's allowance)."""
     from gantry_twin.identification import comparison, run_campaign
 
-    twin = GantryTwin(TABLE_I, realism=OTHER, seed=3)
-    bench = Bench(twin, TABLE_I.L_b, TABLE_I.L_h,
-                  compensation=maps.compensation)  # type: ignore[attr-defined]
+    twin = GantryTwin(TABLE_I, realism=OTHER_DETENT, seed=3)
+    found = identify_maps(Bench(twin, TABLE_I.L_b, TABLE_I.L_h)).compensation
+    bench = Bench(twin, TABLE_I.L_b, TABLE_I.L_h, compensation=found)
     rows = comparison(run_campaign(bench), TABLE_I)["parameters"]
     for key, row in rows.items():
         if row["true"] == 0.0:
