@@ -7,15 +7,17 @@ velocity, holds up to the break-away force. A circle that starts at rest
 shows it as its largest radius error. Each axis group (X1 and X2 together,
 then Y) moves forth and back at speeds from 0.25 to 16 mm/s under the bench's
 PID loops, resting between moves; on 1 ms intervals the commanded force (the
-drives' lag undone, the mapped detent force added back) less the set-point's
-inertia force is what friction took. The LuGre law of
+drives' lag undone, the mapped detent force added back) less the inertia
+force (the low-passed encoder's acceleration: where the axis sticks it is not
+the set-point's) is what friction took. The LuGre law of
 :class:`~gantry_twin.controllers.compensation.FrictionDynamics` is run along
-the encoder's displacements (low-passed) and its constants (c_c, static
-ratio, Stribeck velocity, bristle stiffness and damping; c_g tied to c_c by
-the maps' traverse friction) fitted to that force by nonlinear least squares,
-per axis. The feedforward keeps the shape (ratio, velocity, bristles) and
-takes c_c from what the controller believes, which the campaign identifies
-more closely.
+the encoder's displacements (low-passed) and c_c, the static ratio and the
+Stribeck velocity (c_g tied to c_c by the maps' traverse friction) are fitted
+to that force by nonlinear least squares, per axis; the bristles' stiffness
+and damping are measured first at standstill (``standstill.bristles``), since
+these moves cannot resolve the damping through the encoder's noise. The
+feedforward keeps the shape (ratio, velocity, bristles) and takes c_c from
+what the controller believes, which the campaign identifies more closely.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from gantry_twin.controllers.kit import axis_masses
 from .experiments import Bench
 from .maps import MAP_SPEED_M_S, identify_maps
 from .program import Move, Program
+from .standstill import bristles
 
 __all__ = ["SPEEDS_M_S", "identify_compensation", "identify_friction_dynamics"]
 
@@ -56,14 +59,15 @@ def _program(bench: Bench, axes: tuple[int, ...]) -> Program:
     return program
 
 
-def _predict(x: np.ndarray, dq: np.ndarray, dt: float, factor: np.ndarray, level: float
-             ) -> np.ndarray:
+def _predict(x: np.ndarray, dq: np.ndarray, dt: float, factor: np.ndarray, level: float,
+             bristles: tuple[float, float]) -> np.ndarray:
     """Friction force of each interval under the LuGre law with constants ``x``.
 
     c_g is tied to c_c by the maps' traverse friction c_c + c_g v_map = ``level``:
     at these speeds c_g v is a few tenths of a newton and would trade against c_c.
     """
-    coulomb, ratio, stribeck, stiffness, damping = x
+    coulomb, ratio, stribeck = x
+    stiffness, damping = bristles
     viscous = (level - coulomb) / MAP_SPEED_M_S
     model = FrictionDynamics(max(ratio, 1.0), stribeck, stiffness, max(damping, 0.0))
     out = np.empty(len(dq))
@@ -77,17 +81,25 @@ def _predict(x: np.ndarray, dq: np.ndarray, dt: float, factor: np.ndarray, level
     return out
 
 
+def _acceleration(smooth: np.ndarray, edges: np.ndarray, rate_hz: float) -> np.ndarray:
+    """Mean acceleration over each interval from the low-passed encoder, m/s^2: where the
+    axis sticks it is not the set-point's, and that is where the bristles show."""
+    velocity = np.gradient(smooth) * rate_hz
+    at_edges = velocity[: len(edges) * _INTERVAL : _INTERVAL][: len(edges)]
+    return np.diff(at_edges) * rate_hz / _INTERVAL
+
+
 def _fit(dq: np.ndarray, force: np.ndarray, dt: float, factor: np.ndarray,
-         level: float) -> FrictionDynamics:
-    start = np.array([0.9 * level, 1.2, 2e-3, level / 1.5e-6, 1e3])
-    lower = [0.5 * level, 1.0, 1e-5, 1e5, 0.0]
-    upper = [level, 3.0, 0.1, 1e9, 1e5]
-    fit = least_squares(lambda x: _predict(x, dq, dt, factor, level) - force, start,
-                        bounds=(lower, upper), x_scale=start + 1.0)
-    _, ratio, stribeck, stiffness, damping = fit.x  # c_c: the campaign identifies it better
+         level: float, bristles: tuple[float, float]) -> FrictionDynamics:
+    start = np.array([0.9 * level, 1.2, 2e-3])
+    lower = [0.5 * level, 1.0, 1e-5]
+    upper = [level, 3.0, 0.1]
+    fit = least_squares(lambda x: _predict(x, dq, dt, factor, level, bristles) - force, start,
+                        bounds=(lower, upper), x_scale=start)
+    _, ratio, stribeck = fit.x  # c_c: the campaign identifies it better
     return FrictionDynamics(static_ratio=float(max(ratio, 1.0)),
-                            stribeck_m_s=float(stribeck), stiffness_N_m=float(stiffness),
-                            damping_N_s_m=float(max(damping, 0.0)))
+                            stribeck_m_s=float(stribeck), stiffness_N_m=bristles[0],
+                            damping_N_s_m=max(bristles[1], 0.0))
 
 
 def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float]
@@ -104,6 +116,7 @@ def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float]
     masses = axis_masses(bench.prior)
     dt = _INTERVAL / bench.rate_hz
     for axes in ((0, 1), (2,)):
+        springs = bristles(bench, axes)
         program = _program(bench, axes)
         recording = bench.run(program)
         signals = bench.signals_at(recording, _INTERVAL)
@@ -118,8 +131,9 @@ def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float]
                       else 1.0 + ripple.amplitude * np.sin(
                           2.0 * math.pi * signals.position[:, i] / ripple.wavelength_m
                           + ripple.phase_rad))
-            target = signals.force[:, i] - masses[i] * signals.set_acceleration[:, i]
-            found.append(_fit(dq, target, dt, factor, levels[i]))
+            target = signals.force[:, i] - masses[i] * _acceleration(smooth[:, i], edges[:, i],
+                                                                     bench.rate_hz)
+            found.append(_fit(dq, target, dt, factor, levels[i], springs[i]))
     return found[0], found[1], found[2]
 
 
