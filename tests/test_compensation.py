@@ -89,13 +89,15 @@ def test_friction_ripple_is_found(maps: object) -> None:
 
 
 def test_friction_dynamics_are_found(dynamics: object) -> None:
-    """The LuGre shape from slow moves and reversals: break-away ratio, Stribeck velocity and
-    bristle stiffness of every axis (the damping is not resolved by these moves)."""
+    """The LuGre constants of every axis: break-away ratio and Stribeck velocity from slow moves
+    and reversals, bristle stiffness and damping at standstill (the base mode and the
+    cross-arm's coupling leave X's up to 25 % high, its damping up to 50 %)."""
     truth = OTHER.lugre
     for model in dynamics:  # type: ignore[attr-defined]
         assert model.static_ratio == pytest.approx(truth.static_ratio, rel=0.1)
         assert model.stribeck_m_s == pytest.approx(truth.stribeck_velocity, rel=0.5)  # loosest
-        assert model.stiffness_N_m == pytest.approx(truth.bristle_stiffness, rel=0.15)
+        assert model.stiffness_N_m == pytest.approx(truth.bristle_stiffness, rel=0.25)
+        assert model.damping_N_s_m == pytest.approx(truth.bristle_damping, rel=0.6)
 
 
 def test_compensation_file_round_trip_and_errors(maps: object, dynamics: object,

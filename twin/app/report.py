@@ -103,17 +103,20 @@ def _run_series(run: RunResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
                       "F1": rec.force[:, 0], "F2": rec.force[:, 1]}
 
 
-def _ballbar_figure(path: pathlib.Path, runs: list[RunResult],
-                    gain: float = BALLBAR_GAIN) -> None:
-    """Fig. 7: the radius error, amplified, around the reference circle, per controller."""
-    columns = min(len(runs), 4)
+def ballbar_figure(path: pathlib.Path, runs: list[RunResult], gain: float = BALLBAR_GAIN,
+                   titles: list[str] | None = None, columns: int = 4) -> None:
+    """Fig. 7: the radius error, amplified, around the reference circle, per run (titled by
+    its controller, or by ``titles``), every panel on the same radial scale."""
+    columns = min(len(runs), columns)
     rows = -(-len(runs) // columns)
     fig, axes = plt.subplots(rows, columns, subplot_kw={"projection": "polar"},
                              figsize=(5 * columns, 5 * rows), squeeze=False)
     for ax in axes.flat[len(runs):]:
         ax.set_visible(False)
-    for ax, run in zip(axes.flat, runs, strict=False):
+    worst = max(run.metrics["max_radius_error_m"] for run in runs)
+    for k, (ax, run) in enumerate(zip(axes.flat, runs, strict=False)):
         scenario, rec = run.scenario, run.recording
+        title = run.controller.name if titles is None else titles[k]
         moving = (rec.time >= rec.reference.motion_start) & (rec.time <= rec.reference.motion_end)
         tool = tool_point(rec.position[moving], run.params.L_b)
         dx, dy = tool[:, 0] - scenario.center[0], tool[:, 1] - scenario.center[1]
@@ -123,16 +126,17 @@ def _ballbar_figure(path: pathlib.Path, runs: list[RunResult],
                 lw=0.8, label="reference")
         ax.plot(angle, (scenario.radius + gain * (r - scenario.radius)) * 1e3, lw=0.8,
                 color=controller_color(run.controller.name), label=run.controller.name)
-        ax.set_title(f"{run.controller.name}: max |r - R| = "
+        ax.set_title(f"{title}: max |r - R| = "
                      f"{1e6 * run.metrics['max_radius_error_m']:.2f} µm", fontsize=10)
         # Radial scale in µm of radius error: the circle is 0, each ring a micrometre.
-        largest = float(np.max(r - scenario.radius)) * 1e6
         ticks = [e for e in (-1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
-                 if scenario.radius + gain * e * 1e-6 > 0.0 and e <= max(largest, 0.5)]
+                 if scenario.radius + gain * e * 1e-6 > 0.0 and e <= max(worst * 1e6, 0.5)
+                 and (e == 0.0 or abs(e) >= 0.2 * worst * 1e6)]  # rings apart on a shared scale
         ax.set_rticks([(scenario.radius + gain * e * 1e-6) * 1e3 for e in ticks])
         ax.set_yticklabels([f"{e:+g} µm" if e else "0" for e in ticks], fontsize=7)
+        ax.set_rlim(0.0, (scenario.radius + 1.05 * gain * worst) * 1e3)
     fig.suptitle(f"Fig. 7 ballbar, radius error x{gain:g} (mm scale)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.96))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -160,9 +164,9 @@ def write_report(out: pathlib.Path, runs: dict[str, dict[str, RunResult]],
         _errors_figure(out / f"fig{number}_{scenario}_all_controllers.png",
                        f"Fig. {number}: {scenario}, every registered controller",
                        {name: _run_series(run) for name, run in pair.items()}, symlog=True)
-    _ballbar_figure(out / "fig7_ballbar.png",
+    ballbar_figure(out / "fig7_ballbar.png",
                     [runs["ballbar"][name] for name in ("independent", "decoupled")])
-    _ballbar_figure(out / "fig7_ballbar_all_controllers.png", list(runs["ballbar"].values()))
+    ballbar_figure(out / "fig7_ballbar_all_controllers.png", list(runs["ballbar"].values()))
     names = list(runs["ballbar"])
     claim_rows = [[c["claim"], c["paper"], *(f"{c['values'][n]:.4g}" if c["values"][n] is not None
                                              else "n/a" for n in names),
