@@ -31,7 +31,9 @@ from gantry_twin.twin.supervision import saturated_time
 
 from .fit import Estimate, Fit, least_squares
 from .program import Move, Program
-from .signals import STANDSTILL_M_S, Signals, coulomb_sign
+from .signals import Signals, coulomb_sign
+from .windows import rows as _rows
+from .windows import without_detent as _without_detent
 
 __all__ = ["Bench", "ExperimentResult", "Known"]
 
@@ -139,46 +141,6 @@ class ExperimentResult:
     program: Program
     fits: dict[str, Fit]
     estimates: dict[str, Estimate]
-
-
-def _rows(signals: Signals, program: Program, kinds: Iterable[str], axes: tuple[int, ...],
-          settle: float, moving: tuple[int, ...] = (), pitch: tuple[int, float] | None = None
-          ) -> np.ndarray:
-    """Intervals of the phases of ``kinds`` for moves of ``axes``, cut by rule.
-
-    ``moving`` lists axes that must slide (faster than the standstill band).
-    ``pitch`` (axis, m): each window that spans a detent pitch of that axis is cut to
-    whole pitches (:func:`_whole_pitches`).
-    """
-    kinds = set(kinds)
-    picked = [signals.window(p.start, p.end, settle) for p in program.phases
-              if p.kind in kinds and p.axes == axes]
-    if pitch is not None:
-        picked = [_whole_pitches(signals, window, *pitch) for window in picked]
-    index = np.concatenate(picked) if picked else np.arange(0)
-    for axis in moving:
-        index = index[np.abs(signals.velocity[index, axis]) >= STANDSTILL_M_S]
-    if len(index) < 50:
-        raise ValueError("an identification window kept fewer than 50 samples")
-    return index
-
-
-def _whole_pitches(signals: Signals, window: np.ndarray, axis: int, pitch: float
-                   ) -> np.ndarray:
-    """``window`` cut to the longest whole number of detent pitches it travels, if any.
-
-    At cruise the set-point does not accelerate, but the detent force the loops
-    only partly reject makes the axis do, at the pitch's passing frequency, and
-    no friction fit has an inertia term: over whole pitches that motion is
-    periodic and its inertia force averages out of the fit; over a fraction of
-    one it leaks into c_c and c_g (+3 % on c_g). A window shorter than a pitch is
-    a slow cruise, where the loops reject the detent force with no motion to speak of.
-    """
-    if len(window) == 0:
-        return window
-    travel = np.abs(signals.position[window, axis] - signals.position[window[0], axis])
-    whole = math.floor(travel[-1] / pitch)
-    return window if whole < 1 else window[travel < whole * pitch]
 
 
 def _pitch(bench: Bench, axis: int) -> tuple[int, float] | None:
@@ -433,21 +395,3 @@ def y_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
     d = Estimate(moment.value / m_h, moment.std_error / abs(m_h), name)
     return ExperimentResult(name, recording, program, {"Fy": payload, "torque": reaction},
                             {"m_h": payload.estimate("m_h", name), "d": d})
-
-
-def _without_detent(recording: Recording, compensation: Compensation) -> Recording:
-    """The commanded forces plus the mapped detent force over each hold interval.
-
-    Newton's law pairs the held command with the interval's mean acceleration, so
-    the detent force is taken at the interval's mid position (the mean of the two
-    encoder readings), tick by tick, before any averaging over ticks.
-    """
-    force = recording.force.copy()
-    middle = recording.position.copy()
-    middle[:-1] = 0.5 * (recording.position[1:] + recording.position[:-1])
-    for i, detent in enumerate(compensation.cogging):
-        if detent is not None:
-            angle = 2.0 * math.pi * middle[:, i] / detent.pitch_m
-            force[:, i] += (detent.amplitude_N * np.sin(angle + detent.phase_rad)
-                            + detent.amplitude2_N * np.sin(2.0 * angle + detent.phase2_rad))
-    return dataclasses.replace(recording, force=force)
