@@ -102,9 +102,12 @@ def _fit(dq: np.ndarray, force: np.ndarray, dt: float, factor: np.ndarray,
                             damping_N_s_m=max(bristles[1], 0.0))
 
 
-def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float]
-                               ) -> tuple[FrictionDynamics, FrictionDynamics, FrictionDynamics]:
-    """The LuGre constants of X1, X2 and Y on ``bench``'s machine.
+Found = tuple[FrictionDynamics | None, FrictionDynamics | None, FrictionDynamics | None]
+
+
+def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float]) -> Found:
+    """The LuGre constants of X1, X2 and Y on ``bench``'s machine; None for an axis whose
+    contact shows no pre-sliding at standstill (the Coulomb feedforward then stays).
 
     Args:
       bench: the machine, with the maps identified first as its ``compensation``
@@ -112,7 +115,7 @@ def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float]
         the friction) and its drives' settings.
       levels: the maps' mean traverse friction per axis, c_c + c_g v at MAP_SPEED_M_S, N.
     """
-    found: list[FrictionDynamics] = []
+    found: list[FrictionDynamics | None] = []
     masses = axis_masses(bench.prior)
     dt = _INTERVAL / bench.rate_hz
     for axes in ((0, 1), (2,)):
@@ -125,6 +128,10 @@ def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float]
         smooth = scipy.signal.sosfiltfilt(_LOWPASS, recording.position, axis=0)
         edges = smooth[: len(signals.time) * _INTERVAL + 1 : _INTERVAL]
         for i in axes:
+            spring = springs[i]
+            if spring is None:
+                found.append(None)
+                continue
             dq = np.diff(edges[:, i])
             ripple = None if bench.compensation is None else bench.compensation.friction[i]
             factor = (np.ones(len(dq)) if ripple is None
@@ -133,7 +140,7 @@ def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float]
                           + ripple.phase_rad))
             target = signals.force[:, i] - masses[i] * _acceleration(smooth[:, i], edges[:, i],
                                                                      bench.rate_hz)
-            found.append(_fit(dq, target, dt, factor, levels[i], springs[i]))
+            found.append(_fit(dq, target, dt, factor, levels[i], spring))
     return found[0], found[1], found[2]
 
 
@@ -152,11 +159,11 @@ def identify_compensation(bench: Bench) -> tuple[Compensation, dict[str, Any]]:
     compensation = dataclasses.replace(fits.compensation, lugre=lugre, lead_s=lead)
     realism = bench.twin.realism
     document = fits.as_json(realism)
-    document["lugre"] = {axis: dataclasses.asdict(model) for axis, model in zip(AXES, lugre,
-                                                                              strict=True)}
+    document["lugre"] = {axis: dataclasses.asdict(model)
+                         for axis, model in zip(AXES, lugre, strict=True) if model is not None}
     truth = realism.lugre
     if truth is not None:
-        for axis in AXES:
+        for axis in document["lugre"]:
             document["lugre"][axis]["true"] = {
                 "static_ratio": truth.static_ratio,
                 "stribeck_m_s": truth.stribeck_velocity,

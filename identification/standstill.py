@@ -74,8 +74,10 @@ class _Excited:
         return forces[0], forces[1], forces[2]
 
 
-def bristles(bench: Bench, axes: Sequence[int]) -> dict[int, tuple[float, float]]:
-    """(sigma0 in N/m, sigma1 in N s/m) of each axis in ``axes``, excited together."""
+def bristles(bench: Bench, axes: Sequence[int]) -> dict[int, tuple[float, float] | None]:
+    """(sigma0 in N/m, sigma1 in N s/m) of each axis in ``axes``, excited together; None
+    for an axis that shows no mass on a spring (a contact that does not deflect, as
+    Coulomb's ideal law: the multisine then moves it by less than the encoder resolves)."""
     rate = bench.rate_hz
     n_period = round(PERIOD_S * rate)
     ticks = round(_SETTLE_S * rate) + (_PERIODS + 1) * n_period
@@ -95,13 +97,16 @@ def bristles(bench: Bench, axes: Sequence[int]) -> dict[int, tuple[float, float]
     used = slice(ticks - 1 - _PERIODS * n_period, ticks - 1)
     bins = np.round(LINES_HZ * PERIOD_S).astype(int)
     omega = 2.0 * math.pi * LINES_HZ
-    out = {}
+    out: dict[int, tuple[float, float] | None] = {}
     for i in axes:
         f = np.fft.rfft(force[used, i].reshape(_PERIODS, n_period).mean(axis=0))[bins]
         x = np.fft.rfft(position[used, i].reshape(_PERIODS, n_period).mean(axis=0))[bins]
         stiffness = f / x
-        real = np.linalg.lstsq(np.column_stack([np.ones_like(omega), -omega**2]),
-                               stiffness.real, rcond=None)[0]
+        basis = np.column_stack([np.ones_like(omega), -omega**2])
+        real = np.linalg.lstsq(basis, stiffness.real, rcond=None)[0]
         damping = float(np.sum(stiffness.imag * omega) / np.sum(omega**2))
-        out[i] = (float(real[0]), damping)
+        model = basis @ real + 1j * damping * omega
+        misfit = float(np.linalg.norm(stiffness - model) / np.linalg.norm(stiffness))
+        plausible = real[0] > 0.0 and real[1] > 0.0 and damping >= 0.0 and misfit < 0.3
+        out[i] = (float(real[0]), damping) if plausible else None
     return out
