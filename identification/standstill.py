@@ -106,7 +106,9 @@ def bristles(bench: Bench, axes: Sequence[int]) -> dict[int, tuple[float, float]
         real = np.linalg.lstsq(basis, stiffness.real, rcond=None)[0]
         damping = float(np.sum(stiffness.imag * omega) / np.sum(omega**2))
         model = basis @ real + 1j * damping * omega
+        # 0.2-0.5 on LuGre contacts (the base and the cross-arm add what the model lacks),
+        # 0.998 on a rigid stick, where F/X is the encoder's noise.
         misfit = float(np.linalg.norm(stiffness - model) / np.linalg.norm(stiffness))
-        plausible = real[0] > 0.0 and real[1] > 0.0 and damping >= 0.0 and misfit < 0.3
+        plausible = real[0] > 0.0 and real[1] > 0.0 and damping >= 0.0 and misfit < 0.8
         out[i] = (float(real[0]), damping) if plausible else None
     return out
