@@ -32,6 +32,7 @@ from gantry_twin.twin.supervision import saturated_time
 from .fit import Estimate, Fit, least_squares
 from .program import Move, Program
 from .signals import Signals, coulomb_sign
+from .windows import oscillation_columns
 from .windows import rows as _rows
 from .windows import without_detent as _without_detent
 
@@ -255,8 +256,10 @@ def x_constant_velocity(bench: Bench, known: Known) -> ExperimentResult:
                      pitch=_pitch(bench, axis))
         v = signals.velocity[rows, axis]
         ripple = _ripple(bench, signals, axis)[rows]
-        fit = least_squares({coulomb: ripple * np.sign(v), viscous: ripple * v},
-                            signals.force[rows, axis], plot=viscous)
+        columns = {coulomb: ripple * np.sign(v), viscous: ripple * v}
+        first = least_squares(columns, signals.force[rows, axis], plot=viscous)
+        ringing = oscillation_columns(signals.time[rows], first.target - first.prediction)
+        fit = least_squares({**columns, **ringing}, signals.force[rows, axis], plot=viscous)
         fits[f"F{axis + 1}"] = fit
         estimates[coulomb] = fit.estimate(coulomb, name)
         estimates[viscous] = fit.estimate(viscous, name)

@@ -13,6 +13,7 @@ import math
 from collections.abc import Iterable
 
 import numpy as np
+import scipy.signal
 
 from gantry_twin.controllers.compensation import Compensation
 from gantry_twin.twin import Recording
@@ -20,7 +21,7 @@ from gantry_twin.twin import Recording
 from .program import Program
 from .signals import STANDSTILL_M_S, Signals
 
-__all__ = ["rows", "whole_pitches", "without_detent"]
+__all__ = ["oscillation_columns", "rows", "whole_pitches", "without_detent"]
 
 
 def rows(signals: Signals, program: Program, kinds: Iterable[str], axes: tuple[int, ...],
@@ -79,3 +80,32 @@ def without_detent(recording: Recording, compensation: Compensation) -> Recordin
             force[:, i] += (detent.amplitude_N * np.sin(angle + detent.phase_rad)
                             + detent.amplitude2_N * np.sin(2.0 * angle + detent.phase2_rad))
     return dataclasses.replace(recording, force=force)
+
+
+def oscillation_columns(time: np.ndarray, residual: np.ndarray, band: tuple[float, float] = (
+        10.0, 150.0), significance: float = 30.0) -> dict[str, np.ndarray]:
+    """Nuisance columns for a lightly damped mode ringing through constant-velocity windows.
+
+    A base mode the accelerations excite (the encoders read against the base) still rings
+    when a cruise window starts; over a window of a few periods its force does not average
+    out of a friction fit. Its frequency is the highest peak of the residual's
+    Lomb-Scargle periodogram (the windows have gaps) in ``band``, if it stands
+    ``significance`` times above the median; each window then gets its own sine and
+    cosine at it, and the same times t for the decay. No columns without such a peak.
+    """
+    frequency = np.linspace(*band, 2000)
+    power = scipy.signal.lombscargle(time, residual - residual.mean(), 2.0 * math.pi * frequency)
+    peak = int(np.argmax(power))
+    if power[peak] < significance * float(np.median(power)):
+        return {}
+    omega = 2.0 * math.pi * frequency[peak]
+    breaks = np.flatnonzero(np.diff(time) > 1.5 * float(np.median(np.diff(time)))) + 1
+    columns = {}
+    for w, part in enumerate(np.split(np.arange(len(time)), breaks)):
+        t = time[part] - time[part[0]]
+        for name, wave in (("sin", np.sin(omega * t)), ("cos", np.cos(omega * t))):
+            for order, envelope in ((0, 1.0), (1, t / max(float(t[-1]), 1e-12))):
+                column = np.zeros(len(time))
+                column[part] = envelope * wave
+                columns[f"mode {w} {name} {order}"] = column
+    return columns

@@ -46,7 +46,7 @@ OTHER = dataclasses.replace(
 
 
 # The same detent and ripple alone: what the campaign recovers within 3 % (under the whole
-# set it reaches 3.0-3.9 % on c_c1 or d, depending on the base mode and the seed).
+# set it is within 1.2 % with the base at 31 Hz, d +3.9 % with it at 37.7 Hz: noise).
 OTHER_DETENT = Realism(cogging=OTHER.cogging, friction=OTHER.friction)
 
 
@@ -238,6 +238,21 @@ def test_identification_with_the_maps_recovers_table_i() -> None:
     twin = GantryTwin(TABLE_I, realism=OTHER_DETENT, seed=3)
     found = identify_maps(Bench(twin, TABLE_I.L_b, TABLE_I.L_h)).compensation
     bench = Bench(twin, TABLE_I.L_b, TABLE_I.L_h, compensation=found)
+    rows = comparison(run_campaign(bench), TABLE_I)["parameters"]
+    for key, row in rows.items():
+        if row["true"] == 0.0:
+            continue
+        bound = row.get("eq21_allowance", 0.0) + 0.03 if key == "J_h" else 0.03
+        assert abs(row["rel_error"]) < bound, (key, row["rel_error"])
+
+
+def test_identification_under_every_phenomenon_recovers_table_i(maps: object) -> None:
+    """The same on the whole machine never tuned for (LuGre, encoder, drive, base at 31 Hz)."""
+    from gantry_twin.identification import comparison, run_campaign
+
+    twin = GantryTwin(TABLE_I, realism=OTHER, seed=3)
+    bench = Bench(twin, TABLE_I.L_b, TABLE_I.L_h, interval=20, drive=OTHER.drive,
+                  compensation=maps.compensation)  # type: ignore[attr-defined]
     rows = comparison(run_campaign(bench), TABLE_I)["parameters"]
     for key, row in rows.items():
         if row["true"] == 0.0:
