@@ -230,32 +230,31 @@ def test_dataclass_validation() -> None:
     assert dataclasses.asdict(DetentMap(0.02, 1.0, 0.0))["amplitude2_N"] == 0.0
 
 
-def test_identification_with_the_maps_recovers_table_i() -> None:
-    """On detent and friction never tuned for, the campaign with the maps in its
-    estimators recovers every Table I parameter within 3 % (J_h within eq. 21's allowance)."""
+def _assert_within_3_percent(bench: Bench) -> None:
+    """Every Table I parameter within 3 % of the campaign on ``bench`` (J_h within its
+    eq. (21) allowance plus 3 %)."""
     from gantry_twin.identification import comparison, run_campaign
 
-    twin = GantryTwin(TABLE_I, realism=OTHER_DETENT, seed=3)
-    found = identify_maps(Bench(twin, TABLE_I.L_b, TABLE_I.L_h)).compensation
-    bench = Bench(twin, TABLE_I.L_b, TABLE_I.L_h, compensation=found)
     rows = comparison(run_campaign(bench), TABLE_I)["parameters"]
     for key, row in rows.items():
         if row["true"] == 0.0:
             continue
         bound = row.get("eq21_allowance", 0.0) + 0.03 if key == "J_h" else 0.03
         assert abs(row["rel_error"]) < bound, (key, row["rel_error"])
+
+
+def test_identification_with_the_maps_recovers_table_i() -> None:
+    """On detent and friction never tuned for, the campaign with the maps in its
+    estimators recovers every Table I parameter within 3 % (J_h within eq. 21's allowance)."""
+    twin = GantryTwin(TABLE_I, realism=OTHER_DETENT, seed=3)
+    found = identify_maps(Bench(twin, TABLE_I.L_b, TABLE_I.L_h)).compensation
+    bench = Bench(twin, TABLE_I.L_b, TABLE_I.L_h, compensation=found)
+    _assert_within_3_percent(bench)
 
 
 def test_identification_under_every_phenomenon_recovers_table_i(maps: object) -> None:
     """The same on the whole machine never tuned for (LuGre, encoder, drive, base at 31 Hz)."""
-    from gantry_twin.identification import comparison, run_campaign
-
     twin = GantryTwin(TABLE_I, realism=OTHER, seed=3)
     bench = Bench(twin, TABLE_I.L_b, TABLE_I.L_h, interval=20, drive=OTHER.drive,
                   compensation=maps.compensation)  # type: ignore[attr-defined]
-    rows = comparison(run_campaign(bench), TABLE_I)["parameters"]
-    for key, row in rows.items():
-        if row["true"] == 0.0:
-            continue
-        bound = row.get("eq21_allowance", 0.0) + 0.03 if key == "J_h" else 0.03
-        assert abs(row["rel_error"]) < bound, (key, row["rel_error"])
+    _assert_within_3_percent(bench)
