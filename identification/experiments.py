@@ -21,6 +21,7 @@ import math
 from collections.abc import Iterable, Mapping
 
 import numpy as np
+import scipy.signal
 
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, IndependentAxis
 from gantry_twin.controllers.compensation import Compensation
@@ -390,9 +391,17 @@ def y_constant_acceleration(bench: Bench, known: Known) -> ExperimentResult:
                             (signals.force[:, 2] - _friction(signals, known, 2, bench))[rows],
                             instruments=instrument)
     m_h = payload["m_h"]
+    # The loops hold the yaw against the reaction torque: J Θ̈ is small and slow, while noisy
+    # encoders' Θ̈ (the bench then averages intervals) is mostly noise: a 50 Hz zero-phase
+    # low-pass keeps the first (d +3.9 % to 0.0 % on one machine). Exact encoders: as read.
     inertia = known["J_theta"].value + m_h * signals.position[:, 2] ** 2
-    reaction = least_squares({"m_h d": y_accel, "offset": ones},
-                             _yaw_residual(signals, known, inertia, bench)[rows],
+    alpha = signals.alpha
+    if bench.interval > 1:
+        interval_hz = 1.0 / float(signals.time[1] - signals.time[0])
+        alpha = scipy.signal.sosfiltfilt(scipy.signal.butter(4, 50.0, fs=interval_hz,
+                                                             output="sos"), alpha)
+    torque = _yaw_residual(signals, known, bench=bench) - inertia * alpha
+    reaction = least_squares({"m_h d": y_accel, "offset": ones}, torque[rows],
                              instruments={"m_h d": instrument["m_h"]})
     moment = reaction.estimate("m_h d", name, scale=-1.0)
     d = Estimate(moment.value / m_h, moment.std_error / abs(m_h), name)
