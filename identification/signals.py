@@ -40,11 +40,10 @@ def applied_force(command: np.ndarray, drive: Drive, dt: float) -> np.ndarray:
     """
     u = np.zeros_like(command)
     u[drive.delay_ticks:] = command[: len(command) - drive.delay_ticks]
-    tau = drive.time_constant
-    decay = math.exp(-dt / tau)
+    decay, mean = drive.period_factors(dt)  # as twin.plant.ForceLoop applies them
     # f_k = decay f_k-1 + (1 - decay) u_k-1: the loop's output at each interval's start.
     start = scipy.signal.lfilter([0.0, 1.0 - decay], [1.0, -decay], u, axis=0)
-    return u + (start - u) * tau * (1.0 - decay) / dt
+    return u + (start - u) * mean
 
 
 @dataclasses.dataclass(frozen=True)

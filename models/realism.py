@@ -216,6 +216,12 @@ class Drive:
         """1 / (2 pi bandwidth), s."""
         return 1.0 / (2.0 * math.pi * self.bandwidth_hz)
 
+    def period_factors(self, dt: float) -> tuple[float, float]:
+        """(e, m) of the force loop over one period ``dt`` (s) of held input u: the output
+        moves from f to u + (f - u) e, and its mean over the period is u + (f - u) m."""
+        decay = math.exp(-dt / self.time_constant)
+        return decay, self.time_constant * (1.0 - decay) / dt
+
 
 @dataclasses.dataclass(frozen=True)
 class Saturation:

@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 
 from gantry_twin.models import GantryParameters
-from gantry_twin.models.realism import Cogging, Encoder, FrictionVariation
+from gantry_twin.models.realism import Cogging, Drive, Encoder, FrictionVariation
 
 from .friction import JOINTS, IdealCoulomb
 from .lugre import LuGreFriction
@@ -82,10 +82,9 @@ class ForceLoop:
     one at 1 kHz, which the identification would read as yaw damping.)
     """
 
-    def __init__(self, delay_ticks: int, time_constant: float, dt: float) -> None:
-        self._delay = CommandDelay(delay_ticks) if delay_ticks else None
-        self._decay = math.exp(-dt / time_constant)
-        self._mean = time_constant * (1.0 - self._decay) / dt
+    def __init__(self, drive: Drive, dt: float) -> None:
+        self._delay = CommandDelay(drive.delay_ticks) if drive.delay_ticks else None
+        self._decay, self._mean = drive.period_factors(dt)
         self._state = [0.0, 0.0, 0.0]
 
     def push(self, force: list[float]) -> list[float]:

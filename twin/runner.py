@@ -248,8 +248,7 @@ def _loop(twin: GantryTwin, controller: Controller, reference: Reference, dt: fl
         noise = twin.rng.normal(0.0, realism.encoder.noise, (n, 3))
         loop.read = Encoders(realism.encoder, noise, dt).read
     if realism.drive is not None:
-        drive = realism.drive
-        loop.delay = ForceLoop(drive.delay_ticks, drive.time_constant, dt).push
+        loop.delay = ForceLoop(realism.drive, dt).push
     if limits is not None:
         loop.check = Supervisor(limits, twin.force_limits, dt).check
     forces = None
