@@ -34,8 +34,8 @@ every controller of the study runs it on the same set-points.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
-import itertools
 import json
 import math
 import pathlib
@@ -52,29 +52,22 @@ from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
 from gantry_twin.models.realism import EXACT, Realism, parse_realism
 from gantry_twin.models.validation import check_keys, check_number, read_toml
 
+from .cases import MAX_CASES, Case, Cases, FullGrid, Point, Points, Sample, count_text
 from .scenarios import Scenario, get_scenario
 
-__all__ = ["Case", "Study", "StudyFileError", "load_study", "run_case"]
+__all__ = ["MAX_CASES", "Case", "Study", "StudyFileError", "load_study", "run_case"]
 
 _KEYS = ("name", "scenarios", "controllers", "params", "realism", "seeds", "phases", "grid",
          "compensation", "model", "true", "sample")
 _REQUIRED = ("name", "scenarios", "controllers")
 _SYMBOLS = tuple(TABLE_I.as_dict())
+CHECKED_POINTS = 2000
+"""Points of a study whose machines are checked when the file is read (about 0.7 s);
+a larger study's other points are checked by the case that runs them."""
 
 
 class StudyFileError(ValueError):
     """A study file could not be used; the message names the file and the key."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Case:
-    """One point of a study: a scenario, a seed, relative errors of model and machine."""
-
-    index: int
-    scenario: str
-    seed: int | None
-    model: tuple[tuple[str, float], ...]
-    true: tuple[tuple[str, float], ...]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,24 +81,35 @@ class Study:
     realism: Realism
     seeds: tuple[int | None, ...]
     seeded_phases: bool
-    cases: tuple[Case, ...]
+    cases: Cases
     model_symbols: tuple[str, ...]
     true_symbols: tuple[str, ...]
     source: dict[str, Any]
     compensation: Compensation | None = None
 
-    @property
+    @functools.cached_property
     def digest(self) -> str:
         """A hash of everything that sets the study's numbers (sha256 of canonical JSON)."""
         text = json.dumps(self.source, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()
 
     def machine(self, case: Case) -> tuple[GantryParameters, GantryParameters]:
-        """(the machine, what the controllers believe) of ``case``."""
+        """(the machine, what the controllers believe) of ``case``; ``ValueError`` naming
+        the parameter when either is not a plausible parameter set."""
+        return self.machine_at((case.model, case.true))
+
+    def machine_at(self, point: Point) -> tuple[GantryParameters, GantryParameters]:
+        """(the machine, what the controllers believe) at a (model, true) ``point``."""
         nominal = self.params.as_dict()
-        true = {k: v * (1.0 + dict(case.true).get(k, 0.0)) for k, v in nominal.items()}
-        model = {k: v * (1.0 + dict(case.model).get(k, 0.0)) for k, v in nominal.items()}
+        model_errors, true_errors = dict(point[0]), dict(point[1])
+        true = {k: v * (1.0 + true_errors.get(k, 0.0)) for k, v in nominal.items()}
+        model = {k: v * (1.0 + model_errors.get(k, 0.0)) for k, v in nominal.items()}
         return GantryParameters(**true), GantryParameters(**model)
+
+    def lean(self) -> Study:
+        """This study without its cases: all a worker needs to run one (a few kB, where
+        a large sample's cases weigh megabytes)."""
+        return dataclasses.replace(self, cases=Cases(self.scenarios, self.seeds, ()))
 
     def realism_of(self, case: Case) -> Realism:
         """The realism of ``case``: the study's, its detent and friction phases drawn
@@ -150,29 +154,45 @@ def _relative(table: Any, section: str, context: str) -> dict[str, tuple[float, 
 
 
 def _grid(model: dict[str, tuple[float, ...]], true: dict[str, tuple[float, ...]],
-          one_at_a_time: bool) -> list[tuple[tuple[tuple[str, float], ...], ...]]:
-    """(model errors, true errors) points, each as sorted (symbol, error) pairs."""
-    axes = [("model", s, v) for s, v in model.items()] + [("true", s, v) for s, v in true.items()]
+          one_at_a_time: bool) -> Sequence[Point]:
+    """(model errors, true errors) points, each as (symbol, error) pairs in file order."""
+    axes = tuple([("model", s, v) for s, v in model.items()]
+                 + [("true", s, v) for s, v in true.items()])
     if not axes:
-        return [((), ())]
-    if one_at_a_time:
-        points = [((), ())]
-        for kind, symbol, values in axes:
-            for value in values:
-                pair = ((symbol, value),)
-                point = (pair, ()) if kind == "model" else ((), pair)
-                if value != 0.0 and point not in points:
-                    points.append(point)
-        return points
-    points = []
-    for combination in itertools.product(*(values for _, _, values in axes)):
-        m = tuple((s, v) for (k, s, _), v in zip(axes, combination, strict=True) if k == "model")
-        t = tuple((s, v) for (k, s, _), v in zip(axes, combination, strict=True) if k == "true")
-        points.append((m, t))
-    return points
+        return (((), ()),)
+    if not one_at_a_time:
+        return FullGrid(axes)
+    points: list[Point] = [((), ())]
+    seen = set(points)
+    for kind, symbol, values in axes:
+        for value in values:
+            pair = ((symbol, value),)
+            point: Point = (pair, ()) if kind == "model" else ((), pair)
+            if value != 0.0 and point not in seen:
+                seen.add(point)
+                points.append(point)
+    return tuple(points)
 
 
-def _sampled(sample: Any, context: str) -> list[tuple[tuple[tuple[str, float], ...], ...]]:
+@dataclasses.dataclass(frozen=True)
+class _SampleSpec:
+    """A [sample] table, checked; its points are drawn only once the study's size is."""
+
+    n: int
+    seed: int
+    columns: tuple[tuple[str, str], ...]
+    bounds: tuple[tuple[float, float], ...]
+
+    def draw(self) -> Sample:
+        """n points, uniform within the bounds (the same numbers as drawing them one by one,
+        point after point, model then true, in file order)."""
+        rng = np.random.default_rng(self.seed)
+        low = np.array([b[0] for b in self.bounds], dtype=float)
+        high = np.array([b[1] for b in self.bounds], dtype=float)
+        return Sample(self.columns, rng.uniform(low, high, size=(self.n, len(self.bounds))))
+
+
+def _sample_spec(sample: Any, context: str) -> _SampleSpec:
     if not isinstance(sample, dict):
         raise ValueError(f"{context}[sample] must be a table")
     unknown = set(sample) - {"n", "seed", "model", "true"}
@@ -182,23 +202,31 @@ def _sampled(sample: Any, context: str) -> list[tuple[tuple[tuple[str, float], .
     check_keys([k for k in sample if k in ("n", "seed")], ("n", "seed"), "key",
                f"{context}[sample] ")
     n, seed = sample["n"], sample["seed"]
-    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 100_000:
-        raise ValueError(f"{context}[sample] 'n' must be an integer in 1..100000, got {n!r}")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_CASES:
+        raise ValueError(f"{context}[sample] 'n' must be an integer in 1..{MAX_CASES}, "
+                         f"got {n!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"{context}[sample] 'seed' must be an integer >= 0, got {seed!r}")
-    ranges = {kind: _relative(sample.get(kind, {}), f"sample.{kind}", context)
-              for kind in ("model", "true")}
-    for kind, table in ranges.items():
-        for symbol, bounds in table.items():
-            if len(bounds) != 2 or not bounds[0] < bounds[1]:
+    columns, bounds = [], []
+    for kind in ("model", "true"):
+        for symbol, pair in _relative(sample.get(kind, {}), f"sample.{kind}", context).items():
+            if len(pair) != 2 or not pair[0] < pair[1]:
                 raise ValueError(f"{context}[sample.{kind}] '{symbol}' must be [low, high]")
-    rng = np.random.default_rng(seed)
-    points = []
-    for _ in range(n):
-        drawn = {kind: tuple((s, float(rng.uniform(*b))) for s, b in table.items())
-                 for kind, table in ranges.items()}
-        points.append((drawn["model"], drawn["true"]))
-    return points
+            columns.append((kind, symbol))
+            bounds.append((pair[0], pair[1]))
+    return _SampleSpec(n, seed, tuple(columns), tuple(bounds))
+
+
+def _check_size(scenarios: Sequence[str], seeds: Sequence[int | None], grid: Sequence[Point],
+                sample: _SampleSpec | None) -> None:
+    """Refuses a study of more than MAX_CASES cases, counted from its axes alone."""
+    points = len(grid) + (sample.n if sample is not None else 0)
+    count = len(scenarios) * len(seeds) * points
+    if count > MAX_CASES:
+        raise ValueError(f"{count_text(count)} cases ({len(scenarios)} scenarios x "
+                         f"{len(seeds)} seeds x {count_text(points)} points), more than the "
+                         f"{MAX_CASES} a study may have: vary fewer symbols or values, or "
+                         "split the study")
 
 
 def load_study(path: str | pathlib.Path) -> Study:
@@ -223,44 +251,55 @@ def _parse(values: dict[str, Any], folder: pathlib.Path) -> Study:
     name = values["name"]
     if not isinstance(name, str) or not name.replace("-", "").replace("_", "").isalnum():
         raise ValueError(f"'name' must be letters, digits, '-' or '_', got {name!r}")
-    scenarios = tuple(_resolve(s, folder, ".toml") for s in _strings("scenarios",
-                                                                     values["scenarios"], ""))
-    loaded = [get_scenario(s) for s in scenarios]
+    names = _strings("scenarios", values["scenarios"], "")
     controllers = tuple(_resolve(c, folder, ".py") for c in _strings("controllers",
                                                                      values["controllers"], ""))
+    seeds = _seeds(values.get("seeds"))
+    phases = values.get("phases", "fixed")
+    if phases not in ("fixed", "seeded"):
+        raise ValueError(f"'phases' must be 'fixed' or 'seeded', got {phases!r}")
+    grid_kind = values.get("grid", "full")
+    if grid_kind not in ("full", "one-at-a-time"):
+        raise ValueError(f"'grid' must be 'full' or 'one-at-a-time', got {grid_kind!r}")
+    model = _relative(values.get("model", {}), "model", "")
+    true = _relative(values.get("true", {}), "true", "")
+    grid = _grid(model, true, grid_kind == "one-at-a-time")
+    sample = None if "sample" not in values else _sample_spec(values["sample"], "")
+    if sample is not None and not (model or true):
+        grid = ()  # the sample replaces the lone nominal point
+    _check_size(names, seeds, grid, sample)
+    scenarios = tuple(_resolve(s, folder, ".toml") for s in names)
+    loaded = [get_scenario(s) for s in scenarios]
     for controller in controllers:
         check_controller(controller)
     params = TABLE_I if "params" not in values else load_parameters(
         folder / _string("params", values["params"]))
     realism = EXACT if "realism" not in values else parse_realism(
         _resolve(_string("realism", values["realism"]), folder, ".toml"))
-    seeds = _seeds(values.get("seeds"))
-    phases = values.get("phases", "fixed")
-    if phases not in ("fixed", "seeded"):
-        raise ValueError(f"'phases' must be 'fixed' or 'seeded', got {phases!r}")
-    grid = values.get("grid", "full")
-    if grid not in ("full", "one-at-a-time"):
-        raise ValueError(f"'grid' must be 'full' or 'one-at-a-time', got {grid!r}")
-    model = _relative(values.get("model", {}), "model", "")
-    true = _relative(values.get("true", {}), "true", "")
-    points = _grid(model, true, grid == "one-at-a-time")
-    if "sample" in values:
-        points = points[1:] if not (model or true) else points
-        points += _sampled(values["sample"], "")
-    study_cases = []
-    for scenario, seed, (m, t) in itertools.product(scenarios, seeds, points):
-        study_cases.append(Case(len(study_cases), scenario, seed, m, t))
     compensation = None if "compensation" not in values else load_compensation(
         folder / _string("compensation", values["compensation"]))
     source = {**values, "params": params.as_dict(), "realism": realism.as_dict(),
               "scenarios": [s.__repr__() for s in loaded], "controllers": list(controllers),
               "compensation": None if compensation is None else compensation.as_dict()}
+    points = Points((grid,) if sample is None else (grid, sample.draw()))
     study = Study(name, scenarios, controllers, params, realism, seeds, phases == "seeded",
-                  tuple(study_cases), _symbols(points, 0), _symbols(points, 1), source,
+                  Cases(scenarios, seeds, points), *_symbols(grid, sample), source,
                   compensation)
-    for case in study.cases:  # every machine and model must be a plausible parameter set
-        study.machine(case)
+    _check_machines(study, grid)
     return study
+
+
+def _check_machines(study: Study, grid: Sequence[Point]) -> None:
+    """Every machine and model must be a plausible parameter set: the first CHECKED_POINTS
+    points, and every corner of a full grid (each axis at its lowest or highest value)."""
+    points = study.cases.points
+    for i in range(min(len(points), CHECKED_POINTS)):
+        study.machine_at(points[i])
+    if isinstance(grid, FullGrid) and len(grid.axes) <= 10:
+        corners = FullGrid(tuple((kind, symbol, tuple(sorted({min(v), max(v)})))
+                                 for kind, symbol, v in grid.axes))
+        for corner in corners:
+            study.machine_at(corner)
 
 
 def _string(key: str, value: Any) -> str:
@@ -288,8 +327,20 @@ def _seeds(value: Any) -> tuple[int | None, ...]:
     return tuple(value)
 
 
-def _symbols(points: Sequence[tuple[Any, Any]], which: int) -> tuple[str, ...]:
-    return tuple(sorted({symbol for point in points for symbol, _ in point[which]}))
+def _symbols(grid: Sequence[Point], sample: _SampleSpec | None
+             ) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The model and the true symbols some point varies, each sorted."""
+    found: dict[str, set[str]] = {"model": set(), "true": set()}
+    if isinstance(grid, FullGrid):
+        for kind, symbol, _ in grid.axes:
+            found[kind].add(symbol)
+    else:
+        for model, true in grid:
+            found["model"].update(s for s, _ in model)
+            found["true"].update(s for s, _ in true)
+    for kind, symbol in () if sample is None else sample.columns:
+        found[kind].add(symbol)
+    return tuple(sorted(found["model"])), tuple(sorted(found["true"]))
 
 
 _ONE_SIMULATION = threading.Lock()
@@ -306,7 +357,12 @@ def run_case(study: Study, case: Case) -> list[dict[str, Any]]:
     from .session import run_scenario
 
     scenario: Scenario = get_scenario(case.scenario)
-    true, model = study.machine(case)
+    try:
+        true, model = study.machine(case)
+    except ValueError as error:  # a point beyond the ones checked when the file was read
+        return [{"case": case.index, "scenario": scenario.name, "controller": controller,
+                 "seed": case.seed, "status": f"error:implausible machine: {error}"[:200],
+                 "wall_s": 0.0} for controller in study.controllers]
     realism = study.realism_of(case)
     rows = []
     with _ONE_SIMULATION:

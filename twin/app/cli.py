@@ -109,6 +109,9 @@ def _add_frf_switch(parser: argparse.ArgumentParser) -> None:
 def _add_sweep(sub: Any) -> None:
     sweep = _command(sub, "sweep", "run studies (TOML) on Dask: distributions, not single runs",
                      studies.cmd_sweep, machine=False)
+    sweep.epilog = (f"exit code {studies.EXIT_NOT_FINISHED}: the study stopped before its end "
+                    "(the scheduler or every worker lost, or an output could not be written); "
+                    "the cases done are kept and the same command finishes the rest")
     sweep.add_argument("studies", nargs="+", metavar="STUDY.toml",
                        help="study files (several: each into OUT/NAME)")
     sweep.add_argument("--out", required=True, metavar="DIR",
@@ -117,9 +120,11 @@ def _add_sweep(sub: Any) -> None:
     where.add_argument("--workers", type=positive_int, metavar="N",
                        help="local worker processes, one thread each (default: the cores)")
     where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="an existing Dask scheduler, tcp://HOST:PORT")
+                       help="an existing Dask scheduler, tcp://HOST:PORT (refused, exit 2, "
+                            "when it does not answer or has no worker)")
     sweep.add_argument("--dashboard", action="store_true",
-                       help="serve the local cluster's Dask dashboard on :8787")
+                       help="serve the local cluster's Dask dashboard on 127.0.0.1:8787 "
+                            "(this machine only)")
 
 
 def _add_frf(sub: Any) -> None:

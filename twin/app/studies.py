@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import pathlib
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -12,7 +14,14 @@ import numpy as np
 
 from gantry_twin.twin.study import Study
 
-__all__ = ["KEY_METRICS", "claims_markdown", "cmd_sweep", "summary_markdown", "write_figures"]
+from .cli_support import InputError
+
+__all__ = ["EXIT_NOT_FINISHED", "KEY_METRICS", "claims_markdown", "cmd_sweep",
+           "summary_markdown", "write_figures"]
+
+EXIT_NOT_FINISHED = 4
+"""Exit code of a sweep stopped by its cluster or a full disk: the cases done are kept,
+the same command finishes the rest."""
 
 KEY_METRICS = {"point_to_point": ("peak_tracking_error_m", "peak_sync_error_m",
                                   "settling_from_start_s"),
@@ -35,8 +44,14 @@ def summary_markdown(study: Study, summary: dict[str, Any], rows: Sequence[dict[
     """Median [5 %, 95 %] per scenario, key metric and controller; reductions against the
     baseline with the fraction of cases won."""
     kinds = _kinds(rows)
-    lines = [f"### Study `{study.name}`: {len(study.cases)} cases, "
+    cases = (f"{len(study.cases)} cases" if summary["complete"] else
+             f"{summary['computed']} of {len(study.cases)} cases")
+    lines = [f"### Study `{study.name}`: {cases}, "
              f"{len(study.controllers)} controllers (baseline `{summary['baseline']}`)\n"]
+    if not summary["complete"]:
+        lines.append(f"**Incomplete**: cases {_ranges(summary['missing'])} are not computed "
+                     "(rerun the same command to finish); the tables are over the "
+                     f"{summary['computed']} computed.\n")
     for scenario, entry in summary["scenarios"].items():
         metrics = [m for m in KEY_METRICS[kinds.get(scenario, "point_to_point")]
                    if m in entry["metrics"]]
@@ -87,6 +102,13 @@ def claims_markdown(study: Study, rows: Sequence[dict[str, Any]],
                      f"[{np.quantile(r, 0.05):+.1%}, {np.quantile(r, 0.95):+.1%}] | "
                      f"{met:.0%} of {len(r)} |")
     return "\n".join(lines) + "\n"
+
+
+def _ranges(ranges: Sequence[Sequence[int]], shown: int = 20) -> str:
+    """Inclusive index ranges as text: "0-2, 5", the first ``shown`` of them."""
+    text = [f"{a}" if a == b else f"{a}-{b}" for a, b in ranges[:shown]]
+    more = f" and {len(ranges) - shown} more ranges" if len(ranges) > shown else ""
+    return ", ".join(text) + more
 
 
 def _cell(stats: dict[str, Any], metric: str) -> str:
@@ -186,9 +208,13 @@ def _reduction_figures(study: Study, ok: Sequence[dict[str, Any]], scenario: str
 
 def _save(fig: Any, path: pathlib.Path, plt: Any) -> pathlib.Path:
     """Lays ``fig`` out, writes it to ``path`` (PNG, 100 dpi) and closes it."""
+    from gantry_twin.twin.sweep_files import atomic_write
+
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    try:
+        atomic_write(path, lambda scratch: fig.savefig(scratch, dpi=100, format="png"))
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -201,34 +227,91 @@ def _varied(study: Study, row: dict[str, Any], columns: Sequence[str]) -> bool:
     return False
 
 
-def cmd_sweep(args: argparse.Namespace) -> int:
-    from gantry_twin.twin.study import load_study
-    from gantry_twin.twin.sweep import run_sweep, summarise
+def _folders(out: str, studies: Sequence[Study]) -> list[pathlib.Path]:
+    """Each study's results folder, created and proved writable before any work."""
+    from gantry_twin.twin.sweep_files import OutputError, check_folder
+
+    if not out.strip():
+        raise InputError("--out is empty: name the results folder")
+    names = [s.name for s in studies]
+    if len(set(names)) != len(names):
+        raise InputError("two study files share a name: each gets the folder OUT/NAME")
+    root = pathlib.Path(out)
+    folders = [root] if len(studies) == 1 else [root / name for name in names]
+    try:
+        for folder in folders:
+            check_folder(folder)
+    except OutputError as error:
+        raise InputError(f"--out {error}") from None
+    return folders
+
+
+def _say(line: str) -> None:
+    print(f"gantry-twin: {line}", file=sys.stderr, flush=True)
+
+
+def _one_study(args: argparse.Namespace, study: Study, folder: pathlib.Path) -> tuple[str, Any]:
+    """Runs ``study`` into ``folder``, writes its markdown and figures: (markdown, result)."""
+    from gantry_twin.twin import interrupt
+    from gantry_twin.twin.sweep import ClusterError, cannot_write, run_sweep, summarise
+    from gantry_twin.twin.sweep_files import write_text
 
     from .progress import with_progress
 
+    print(f"study {study.name}: {len(study.cases)} cases x {len(study.controllers)} "
+          f"controllers into {folder}", flush=True)
+    try:
+        result = with_progress(len(study.cases), study.name, "case",
+                               lambda done: run_sweep(study, folder, workers=args.workers,
+                                                      scheduler=args.scheduler,
+                                                      dashboard=args.dashboard, progress=done,
+                                                      say=_say))
+    except ClusterError as error:
+        raise InputError(f"--scheduler: {error}") from None
+    text = summary_markdown(study, summarise(study, result.rows, result.missing), result.rows)
+    text += "\n" + claims_markdown(study, result.rows)
+    try:
+        write_text(folder / "summary.md", text)
+        if interrupt.received() is None:  # drawing takes seconds: a signal means stop now
+            write_figures(study, result.rows, folder / "figures")
+    except OSError as error:
+        result = dataclasses.replace(result, stopped=result.stopped or cannot_write(error))
+    bad = sum(1 for r in result.rows if r.get("status") != "ok")
+    computed = len(study.cases) - len(result.missing)
+    print(f"  {len(result.rows)} rows ({bad} not ok) of {computed} of {len(study.cases)} cases: "
+          f"{folder / 'results.parquet'}, {folder / 'summary.json'}, {folder / 'summary.md'}")
+    return text, result
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from gantry_twin.twin import interrupt
+    from gantry_twin.twin.study import load_study
+    from gantry_twin.twin.sweep_files import write_text
+
     studies = [load_study(path) for path in args.studies]
-    names = [s.name for s in studies]
-    if len(set(names)) != len(names):
-        raise ValueError("two study files share a name: each gets the folder OUT/NAME")
-    out = pathlib.Path(args.out)
-    markdown = []
-    for study in studies:
-        folder = out / study.name if len(studies) > 1 else out
-        print(f"study {study.name}: {len(study.cases)} cases x {len(study.controllers)} "
-              f"controllers into {folder}", flush=True)
-        rows = with_progress(len(study.cases), study.name, "case", lambda done, s=study, f=folder:
-                             run_sweep(s, f, workers=args.workers, scheduler=args.scheduler,
-                                       dashboard=args.dashboard, progress=done))
-        text = summary_markdown(study, summarise(study, rows), rows)
-        text += "\n" + claims_markdown(study, rows)
-        (folder / "summary.md").write_text(text)
-        write_figures(study, rows, folder / "figures")
+    folders = _folders(args.out, studies)
+    markdown, code = [], 0
+    for study, folder in zip(studies, folders, strict=True):
+        text, result = _one_study(args, study, folder)
         markdown.append(text)
-        bad = sum(1 for r in rows if r.get("status") != "ok")
-        print(f"  {len(rows)} rows ({bad} not ok): {folder / 'results.parquet'}, "
-              f"{folder / 'summary.json'}, {folder / 'summary.md'}")
+        if result.stopped is not None:
+            _say(_stopped_line(study, result, folder))
+            code = EXIT_NOT_FINISHED
+        if result.stopped is not None or interrupt.received() is not None:
+            break
     if len(studies) > 1:
-        (out / "summary.md").write_text("\n".join(markdown))
+        try:
+            write_text(pathlib.Path(args.out) / "summary.md", "\n".join(markdown))
+        except OSError as error:
+            _say(f"cannot write {pathlib.Path(args.out) / 'summary.md'} ({error.strerror})")
+            code = EXIT_NOT_FINISHED
     print("\n" + "\n".join(markdown))
-    return 0
+    return code
+
+
+def _stopped_line(study: Study, result: Any, folder: pathlib.Path) -> str:
+    if result.missing:
+        return (f"{len(result.missing)} of {len(study.cases)} cases not computed: "
+                f"{result.stopped}; rerun the same command to finish")
+    return (f"every case is computed (in {folder / 'cases'}) but {result.stopped}; rerun "
+            "the same command to write the tables")
