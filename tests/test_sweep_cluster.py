@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import http.server
+import itertools
 import json
 import os
 import pathlib
@@ -209,6 +210,18 @@ def test_a_case_that_kills_its_worker_fails_alone(cluster: Pair, tmp_path: pathl
         assert "os._exit" in status[(1, name)]
 
 
+def test_a_cluster_started_by_hand_gives_the_rows_of_the_cases_run_here(
+        cluster: Pair, tmp_path: pathlib.Path) -> None:
+    path = tmp_path / "two.toml"
+    path.write_text('name = "two"\nscenarios = ["p2p-sync"]\n'
+                    'controllers = ["independent", "decoupled"]\n'
+                    "[model]\nm_h = [-0.2, 0.3]\n[true]\nd = [-0.1]\n")
+    study = load_study(path)
+    here = [row for case in study.cases for row in run_case(study, case)]
+    remote = run_sweep(study, tmp_path / "out", scheduler=cluster.address)
+    assert remote.complete and _without_wall(remote.rows) == _without_wall(here)
+
+
 def test_a_scheduler_killed_mid_study_then_a_rerun_on_a_new_cluster(tmp_path: pathlib.Path
                                                                      ) -> None:
     path, gate = _gated(tmp_path)
@@ -276,7 +289,7 @@ def test_no_workers_at_the_scheduler(tmp_path: pathlib.Path,
 
 
 class _QuietHandler(http.server.BaseHTTPRequestHandler):
-    def log_message(self, format: str, *args: object) -> None:  # noqa: A002 (the base's name)
+    def log_message(self, format: str, *args: object) -> None:
         """Not on the test's stderr, which the test reads."""
 
 
@@ -350,7 +363,7 @@ def _documented(command: str) -> list[str]:
 def test_the_documented_cluster_listens_on_loopback_only(cluster: Pair) -> None:
     for command, flags in (("dask scheduler", SCHEDULER_FLAGS), ("dask worker", WORKER_FLAGS)):
         words = _documented(command)
-        pairs = set(zip(words, words[1:], strict=False))
+        pairs = set(itertools.pairwise(words))
         assert set(zip(flags[::2], flags[1::2], strict=True)) <= pairs, (command, words)
     for process in (cluster.scheduler, cluster.workers):
         assert process is not None

@@ -57,6 +57,10 @@ class ClusterError(ValueError):
     """No scheduler at the address, no workers on it, or not an address at all."""
 
 
+class _StopError(Exception):
+    """The sweep cannot go on; the message says why (see :class:`SweepResult`)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class SweepResult:
     """What a sweep left in its folder.
@@ -100,10 +104,13 @@ def run_sweep(study: Study, out: str | pathlib.Path, *, workers: int | None = No
     stopped = None
     if len(done) < len(study.cases):
         todo = (case for case in study.cases if case.index not in done)
-        # A signal while connecting ends the sweep like one between cases.
-        with contextlib.suppress(interrupt.Interrupted), _client(workers, scheduler, dashboard,
-                                                                 say) as client:
-            stopped = _Run(study, out, done, client, progress).all(todo)
+        try:
+            with _client(workers, scheduler, dashboard, say) as client:
+                stopped = _Run(study, out, done, client, progress).all(todo)
+        except interrupt.Interrupted:  # a signal while connecting: like one between cases
+            pass
+        except _StopError as error:
+            stopped = str(error)
     rows = [row for index in sorted(done) for row in done[index]]
     missing = tuple(i for i in range(len(study.cases)) if i not in done)
     try:
@@ -323,10 +330,13 @@ def _client(workers: int | None, scheduler: str | None, dashboard: bool,
             _close(client)
         return
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           host="127.0.0.1",
-                           dashboard_address="127.0.0.1:8787" if dashboard else None,
-                           silence_logs=logging.ERROR)
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               host="127.0.0.1",
+                               dashboard_address="127.0.0.1:8787" if dashboard else None,
+                               silence_logs=logging.ERROR)
+    except Exception as error:  # no temporary folder, no processes left, no free port
+        raise _StopError(f"the local cluster did not start ({str(error)[:160]})") from None
     try:
         if dashboard and say is not None:
             pages = "" if importlib.util.find_spec("bokeh") else "; its pages need bokeh"

@@ -49,9 +49,21 @@ def atomic_write(path: pathlib.Path, write: Callable[[pathlib.Path], None]) -> N
     try:
         write(scratch)
         os.replace(scratch, path)
+    except OSError as error:
+        scratch.unlink(missing_ok=True)
+        raise _naming(error, path) from error
     except BaseException:
         scratch.unlink(missing_ok=True)
         raise
+
+
+def _naming(error: OSError, path: pathlib.Path) -> OSError:
+    """``error`` naming ``path`` (not the scratch file) and its reason, also when it comes
+    from pyarrow, whose errors carry the reason only in their text."""
+    found = re.search(r"\[errno (\d+)\] ([^\n]+)", str(error))
+    if found is not None:
+        return OSError(int(found[1]), found[2].strip(), str(path))
+    return OSError(error.errno, error.strerror or str(error) or type(error).__name__, str(path))
 
 
 def write_text(path: pathlib.Path, text: str) -> None:
@@ -94,9 +106,13 @@ def _check_state(study: Study, out: pathlib.Path) -> None:
             raise StudyFileError(f"{out}: {_STATE} {what} but {out / 'cases'} holds "
                                  f"{len(files)} case files: which study they belong to cannot "
                                  "be checked; use another --out, or delete the folder")
-        write_text(state, json.dumps({"schema": SCHEMA, "name": study.name,
-                                      "digest": study.digest, "cases": len(study.cases)},
-                                     indent=1))
+        try:
+            write_text(state, json.dumps({"schema": SCHEMA, "name": study.name,
+                                          "digest": study.digest, "cases": len(study.cases)},
+                                         indent=1))
+        except OSError as error:
+            raise OutputError(f"'{out}': cannot write {_STATE} there ({error.strerror})"
+                              ) from None
         return
     if held["digest"] != study.digest:
         raise StudyFileError(f"{out} holds study '{held.get('name')}' with other content "
