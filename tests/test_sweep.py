@@ -1,4 +1,4 @@
-"""Studies on Dask: study files, cases, rows, resuming, a cluster started by hand."""
+"""Studies on Dask: study files, their size, cases, rows, resuming, signals."""
 
 from __future__ import annotations
 

@@ -276,8 +276,9 @@ def test_every_worker_lost_stops_the_sweep(tmp_path: pathlib.Path,
     assert all(r["status"] == "ok" for r in result.rows)
 
 
-def test_no_workers_at_the_scheduler(tmp_path: pathlib.Path,
-                                     capsys: pytest.CaptureFixture[str]) -> None:
+def test_no_workers_at_the_scheduler(tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str],
+                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT_S", 3.0)  # the bound, shortened for the test
     path = tmp_path / "one.toml"
     path.write_text('name = "one"\nscenarios = ["p2p-sync"]\ncontrollers = ["independent"]\n')
     with pair(tmp_path, workers=0) as alone:
@@ -285,7 +286,7 @@ def test_no_workers_at_the_scheduler(tmp_path: pathlib.Path,
                      alone.address])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err
-    assert f"--scheduler: no workers at the Dask scheduler {alone.address}" in err
+    assert f"--scheduler: no workers at the Dask scheduler {alone.address} after waiting 3 s" in err
 
 
 class _QuietHandler(http.server.BaseHTTPRequestHandler):
@@ -317,7 +318,10 @@ def _not_a_scheduler(kind: str) -> Iterator[str]:
 
 @pytest.mark.parametrize("kind", ["closed", "http", "silent"])
 def test_no_scheduler_at_the_address(kind: str, tmp_path: pathlib.Path,
-                                     capsys: pytest.CaptureFixture[str]) -> None:
+                                     capsys: pytest.CaptureFixture[str],
+                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    if kind != "closed":  # the bound, shortened for the test (the closed port: as shipped)
+        monkeypatch.setattr(sweep, "CONNECT_TIMEOUT_S", 3.0)
     path = tmp_path / "one.toml"
     path.write_text('name = "one"\nscenarios = ["p2p-sync"]\ncontrollers = ["independent"]\n')
     with _not_a_scheduler(kind) as address:

@@ -278,7 +278,7 @@ def _one_study(args: argparse.Namespace, study: Study, folder: pathlib.Path) -> 
         result = dataclasses.replace(result, stopped=result.stopped or cannot_write(error))
     bad = sum(1 for r in result.rows if r.get("status") != "ok")
     computed = len(study.cases) - len(result.missing)
-    print(f"  {len(result.rows)} rows ({bad} not ok) of {computed} of {len(study.cases)} cases: "
+    print(f"  {len(result.rows)} rows ({bad} not ok), {computed} of {len(study.cases)} cases: "
           f"{folder / 'results.parquet'}, {folder / 'summary.json'}, {folder / 'summary.md'}")
     return text, result
 
