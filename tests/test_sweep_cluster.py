@@ -278,7 +278,7 @@ def test_every_worker_lost_stops_the_sweep(tmp_path: pathlib.Path,
 
 def test_no_workers_at_the_scheduler(tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str],
                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT_S", 3.0)  # the bound, shortened for the test
+    monkeypatch.setattr(sweep, "CONNECT_TIMEOUT_S", 5.0)  # the bound, shortened for the test
     path = tmp_path / "one.toml"
     path.write_text('name = "one"\nscenarios = ["p2p-sync"]\ncontrollers = ["independent"]\n')
     with pair(tmp_path, workers=0) as alone:
@@ -286,7 +286,7 @@ def test_no_workers_at_the_scheduler(tmp_path: pathlib.Path, capsys: pytest.Capt
                      alone.address])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err
-    assert f"--scheduler: no workers at the Dask scheduler {alone.address} after waiting 3 s" in err
+    assert f"--scheduler: no workers at the Dask scheduler {alone.address} after waiting 5 s" in err
 
 
 class _QuietHandler(http.server.BaseHTTPRequestHandler):
