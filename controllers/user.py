@@ -8,7 +8,12 @@ period, s; force_limits: F1, F2, Fy ratings, N; bandwidth: the shared
 ``design`` are optional. Loading problems raise :class:`ControllerSpecError`
 (bad input); an output that is not three finite floats raises
 :class:`ControllerOutputError` during the run, which the runner reports as the
-fault ``bad_controller_output``.
+fault ``bad_controller_output``. Anything the user's code raises in NAME's
+call, ``reset`` or ``update`` (``SystemExit`` and ``KeyboardInterrupt`` too)
+is a :class:`ControllerError` naming the controller and its file: the fault
+``controller_error`` of that run, not the end of the process. NAME's call is
+made when the controller is built; if it raises, ``reset`` raises its error,
+so the run it was built for is the one that faults.
 """
 
 from __future__ import annotations
@@ -25,7 +30,12 @@ from gantry_twin.models import GantryParameters
 
 from .kit import Bandwidth
 
-__all__ = ["ControllerOutputError", "ControllerSpecError", "UserController", "load_factory"]
+__all__ = ["ControllerError", "ControllerOutputError", "ControllerSpecError", "UserController",
+           "load_factory"]
+
+_RAISED = (Exception, SystemExit, KeyboardInterrupt)
+"""What a user's code may raise and the run contains (not the runner's own stops, which
+are other BaseExceptions: the signal deadline, the tick watchdog)."""
 
 
 class ControllerSpecError(ValueError):
@@ -34,6 +44,10 @@ class ControllerSpecError(ValueError):
 
 class ControllerOutputError(RuntimeError):
     """A controller returned something other than three finite floats."""
+
+
+class ControllerError(RuntimeError):
+    """A user's controller raised; the message names it, its file and the exception."""
 
 
 def _module(target: str, spec: str) -> Any:
@@ -53,11 +67,9 @@ def _module(target: str, spec: str) -> Any:
         return importlib.import_module(target)
     except ControllerSpecError:
         raise
-    except BaseException as error:  # a user's module may raise anything, SystemExit too
-        if isinstance(error, KeyboardInterrupt):
-            raise
+    except _RAISED as error:  # a user's module may raise anything, SystemExit too
         raise ControllerSpecError(f"--controller {spec}: importing {target} failed: "
-                                  f"{type(error).__name__}: {error}") from None
+                                  f"{type(error).__name__}: {error}".rstrip(": ")) from None
 
 
 def load_factory(spec: str) -> Callable[..., Any]:
@@ -83,29 +95,57 @@ class UserController:
     def __init__(self, spec: str, params: GantryParameters, dt: float,
                  force_limits: Sequence[float], bandwidth: Bandwidth) -> None:
         factory = load_factory(spec)
+        self.spec = spec
+        self.name: str = spec.rpartition(":")[2]
+        self.loops: tuple[Any, ...] = ()
+        self.design = f"user controller {spec}"
+        self.failure: ControllerError | None = None
         try:
             inner = factory(params, dt, tuple(force_limits), bandwidth)
-        except Exception as error:
-            raise ControllerSpecError(f"--controller {spec}: calling it raised "
-                                      f"{type(error).__name__}: {error}") from None
+        except _RAISED as error:
+            self.failure = self._error(f"calling {self.name}(params, dt, force_limits, "
+                                       "bandwidth)", error)
+            self._update = self._failed
+            return
         for method in ("update", "reset"):
             if not callable(getattr(inner, method, None)):
                 raise ControllerSpecError(f"--controller {spec}: the object has no {method}()")
         self.inner = inner
-        self.name: str = str(getattr(inner, "name", spec.rpartition(":")[2]))
+        self.name = str(getattr(inner, "name", self.name))
         self.loops = tuple(getattr(inner, "loops", ()))
-        self.design: str = str(getattr(inner, "design", f"user controller {spec}"))
+        self.design = str(getattr(inner, "design", self.design))
         self._update = inner.update
         if callable(getattr(inner, "feedforward", None)):
             self.feedforward = inner.feedforward  # the compensation's lead advances it
 
+    def _error(self, what: str, error: BaseException) -> ControllerError:
+        target = self.spec.rpartition(":")[0]
+        where = f" ({pathlib.Path(target).resolve()})" if target.endswith(".py") else ""
+        detail = f": {error}" if str(error) else ""
+        return ControllerError(f"controller {self.spec}{where}: {what} raised "
+                               f"{type(error).__name__}{detail}")
+
+    def _failed(self, ref: Sequence[float], meas: Sequence[float]) -> Any:
+        assert self.failure is not None
+        raise self.failure
+
     def reset(self) -> None:
-        """The user's reset."""
-        self.inner.reset()
+        """The user's reset; :class:`ControllerError` if it, or building it, raised."""
+        if self.failure is not None:
+            raise self.failure
+        try:
+            self.inner.reset()
+        except _RAISED as error:
+            raise self._error("reset()", error) from None
 
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         """The user's forces, checked: three finite floats (F1, F2, Fy), N."""
-        out = self._update(ref, meas)
+        try:
+            out = self._update(ref, meas)
+        except ControllerError:
+            raise
+        except _RAISED as error:
+            raise self._error("update()", error) from None
         try:
             f1, f2, fy = (float(value) for value in out)
         except (TypeError, ValueError):

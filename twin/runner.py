@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -23,7 +24,7 @@ from dm_control.rl.control import PhysicsError
 from gantry_twin.controllers.base import Controller
 from gantry_twin.controllers.kit import Meas, Ref
 from gantry_twin.controllers.setpoint import Reference
-from gantry_twin.controllers.user import ControllerOutputError
+from gantry_twin.controllers.user import ControllerError, ControllerOutputError
 
 from . import interrupt
 from .build import ACTUATORS
@@ -34,6 +35,7 @@ from .supervision import AXES, Fault, Limits, Supervisor, Trip
 
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
+    "ControllerTimeout",
     "Fault",
     "Recording",
     "SimulationBusyError",
@@ -49,6 +51,29 @@ _CALLS_PER_STEP = {int(mujoco.mjtIntegrator.mjINT_RK4): 4}
 
 class SimulationBusyError(RuntimeError):
     """Another control callback is installed in this process."""
+
+
+class ControllerTimeout(BaseException):
+    """Raised by the watchdog into a tick that takes longer than the limit (a
+    BaseException: no ``except Exception`` in the controller's code swallows it)."""
+
+
+def _tick_watch(done: list[int], limit: float, dt: float) -> interrupt.Probe:
+    """A watchdog probe: raises :class:`ControllerTimeout` when tick ``done[0]`` has
+    lasted more than ``limit`` s of wall time (no cost per tick: it reads the counter)."""
+    seen = [-1, time.monotonic(), time.monotonic()]  # tick, since, last call
+
+    def probe(now: float) -> None:
+        if now - seen[2] > 4 * interrupt.WATCHDOG_PERIOD_S:
+            seen[1] = now  # the process was stopped or starved, not the controller
+        seen[2] = now
+        if done[0] != seen[0]:
+            seen[0], seen[1] = done[0], now
+        elif now - seen[1] > limit:
+            raise ControllerTimeout(f"tick {done[0]} at t = {done[0] * dt:.4f} s took more "
+                                    f"than {limit:g} s (--tick-timeout)")
+
+    return probe
 
 
 @dataclasses.dataclass(frozen=True)
@@ -272,8 +297,10 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     """Runs ``controller`` on ``twin`` along ``reference``, one tick per sample.
 
     The stage starts at rest at the first reference sample. A supervision
-    trip, a MuJoCo warning (bad qacc, ...) or an exception raised by the
-    controller stops the run cleanly; the returned recording then holds the
+    trip, a MuJoCo warning (bad qacc, ...), an exception raised by the
+    controller (in ``reset`` too), a tick longer than
+    :func:`interrupt.tick_timeout_s` (``controller_timeout``) or the deadline
+    after a signal stops the run cleanly; the returned recording then holds the
     ticks up to the fault (the tripping tick included) and names it.
 
     Args:
@@ -298,12 +325,15 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     if forces is not None:
         forces.reset()
     twin.reset(*reference.position[0])
-    controller.reset()
     callback = _make_callback(twin, loop, substeps, dt, buffers, done)
     fault = None
     data = twin.data
-    with _installed(callback):
+    limit = interrupt.tick_timeout_s()
+    watch = contextlib.nullcontext() if limit is None else interrupt.watching(
+        _tick_watch(done, limit, dt))
+    with _installed(callback), watch:
         try:
+            controller.reset()
             while done[0] < n:
                 with twin.physics.check_invalid_state():
                     twin.step(min(chunk_ticks, n - done[0]) * substeps)
@@ -311,6 +341,13 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
             fault = trip.fault
         except ControllerOutputError as error:
             fault = Fault(str(error), _last_tick(done, dt), "bad_controller_output")
+        except ControllerError as error:
+            fault = Fault(str(error), _last_tick(done, dt), "controller_error")
+        except ControllerTimeout as error:
+            fault = Fault(f"controller {controller.name}: {error}", _last_tick(done, dt),
+                          "controller_timeout")
+        except interrupt.Stopped as error:  # the deadline, in a tick that would not end
+            fault = Fault(str(error), _last_tick(done, dt), "interrupted")
         except PhysicsError as error:
             fault = Fault(f"MuJoCo: {error}".splitlines()[0], _last_tick(done, dt),
                           "mujoco_error")

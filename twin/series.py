@@ -13,6 +13,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from .outputs import atomic_output
 from .runner import Recording
 
 __all__ = ["SERIES_COLUMNS", "SERIES_FORMATS", "check_series_path", "read_series",
@@ -41,17 +42,19 @@ def check_series_path(path: str | pathlib.Path) -> pathlib.Path:
 
 
 def write_series(path: str | pathlib.Path, recording: Recording) -> None:
-    """Writes the recording's time series to a .csv or .parquet file."""
+    """Writes the recording's time series to a .csv or .parquet file, atomically
+    (:func:`twin.outputs.atomic_output`: never half a file)."""
     path = check_series_path(path)
     columns = series_columns(recording)
-    if path.suffix == ".csv":
-        np.savetxt(path, np.column_stack(list(columns.values())), delimiter=",", fmt="%.17g",
-                   header=",".join(columns), comments="")
-        return
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    with atomic_output(path) as temporary:
+        if path.suffix == ".csv":
+            np.savetxt(temporary, np.column_stack(list(columns.values())), delimiter=",",
+                       fmt="%.17g", header=",".join(columns), comments="")
+            return
+        import pyarrow as pa
+        import pyarrow.parquet as pq
 
-    pq.write_table(pa.table(dict(columns)), path)
+        pq.write_table(pa.table(dict(columns)), temporary)
 
 
 def read_series(path: str | pathlib.Path) -> Mapping[str, np.ndarray]:

@@ -81,6 +81,14 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     add_realism_options(parser)
     add_compensation_option(parser)
     add_supervision_options(parser)
+    _add_tick_timeout(parser)
+
+
+def _add_tick_timeout(parser: argparse.ArgumentParser) -> None:
+    limit = interrupt.DEFAULT_TICK_TIMEOUT_S
+    parser.add_argument("--tick-timeout", type=positive_float, default=limit, metavar="S",
+                        help="longest wall time one controller tick (or reset) may take; "
+                             f"longer is the fault controller_timeout (default {limit:g} s)")
 
 
 def _add_rate(parser: argparse.ArgumentParser) -> None:
@@ -139,6 +147,7 @@ def _add_frf(sub: Any) -> None:
     add_realism_options(frf)
     add_compensation_option(frf)
     _add_rate(frf)
+    _add_tick_timeout(frf)
 
 
 def _parser() -> _Parser:
@@ -179,6 +188,7 @@ def _parser() -> _Parser:
     add_realism_options(paper)
     add_compensation_option(paper)
     _add_frf_switch(paper)
+    _add_tick_timeout(paper)
     _add_frf(sub)
     _add_sweep(sub)
     _add_rate(_command(sub, "gains", "every controller's gains and their design rule",
@@ -187,6 +197,7 @@ def _parser() -> _Parser:
     identify = _command(sub, "identify", "the paper's identification campaign on the twin",
                         commands.cmd_identify, json_help="write true against identified")
     add_realism_options(identify)
+    _add_tick_timeout(identify)
     identify.add_argument("--save-params", metavar="OUT.toml",
                           help="write the identified parameter set")
     identify.add_argument("--save-compensation", metavar="OUT.toml",
@@ -230,23 +241,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     # them once, as its fault.
     logging.getLogger("absl").setLevel(logging.ERROR)
     interrupt.reset()
+    with interrupt.installed():  # before parsing: it imports users' controllers
+        code, stopped = _run_command(argv)
+        signum = interrupt.received()
+    if signum is not None:
+        how = (f"stopped {interrupt.GRACE_S:g} s later in code that checks no signal; "
+               "what was written before is kept") if stopped else \
+            "every axis stopped, the data so far written"
+        print(f"gantry-twin: interrupted by {interrupt.signal_name(signum)}: {how}",
+              file=sys.stderr)
+        return interrupt.EXIT_CODES[signum]
+    return code
+
+
+def _run_command(argv: Sequence[str] | None) -> tuple[int, bool]:
+    """(exit code, whether the signal deadline had to stop the command)."""
     try:
         args = _parser().parse_args(argv)
-        with interrupt.installed():
-            code = int(args.func(args))
-        signum = interrupt.received()
-        if signum is not None:
-            print(f"gantry-twin: interrupted by {interrupt.signal_name(signum)}: every axis "
-                  "stopped, the data so far written", file=sys.stderr)
-            return interrupt.EXIT_CODES[signum]
-        return code
+        limit = getattr(args, "tick_timeout", interrupt.DEFAULT_TICK_TIMEOUT_S)
+        with interrupt.tick_timeout(limit):
+            return int(args.func(args)), False
+    except interrupt.Stopped:
+        return 0, True
     except ValueError as error:  # InputError, ParameterFileError, validation errors
-        print(f"gantry-twin: error: {error}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        if interrupt.received() is None:  # after a signal, the signal is the news
+            print(f"gantry-twin: error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT, False
     except BrokenPipeError:
         # The reader (head, less) left early: not a failure of the run.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+        return 0, False
 
 
 if __name__ == "__main__":

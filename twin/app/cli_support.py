@@ -39,6 +39,7 @@ __all__ = [
     "supervision_options",
     "sysid_rows",
     "write_json",
+    "write_output",
     "write_partial_campaign",
     "write_rrd",
     "write_series_files",
@@ -211,11 +212,9 @@ def _strict(value: Any) -> Any:
 
 
 def write_json(path: str, payload: dict[str, Any]) -> None:
-    try:
-        text = json.dumps(_strict(payload), indent=2, allow_nan=False)
-        pathlib.Path(path).write_text(text + "\n", encoding="utf-8")
-    except OSError as error:
-        raise InputError(f"cannot write {path}: {error.strerror}") from None
+    """``payload`` as JSON (non-finite numbers as null), written atomically."""
+    text = json.dumps(_strict(payload), indent=2, allow_nan=False) + "\n"
+    write_output(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))
 
 
 def controller_name(text: str) -> str:
@@ -254,10 +253,8 @@ def write_series_files(targets: Sequence[tuple[str | pathlib.Path, Any]]) -> Non
     from gantry_twin.twin.series import write_series
 
     for path, run in targets:
-        path = pathlib.Path(path)
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write_series(path, run.recording)
+            write_series(path, run.recording)  # atomic, its folder created
         except OSError as error:
             raise InputError(f"cannot write {path}: {error.strerror or error}") from None
         print(f"wrote {path} ({run.recording.ticks} rows)")
@@ -272,8 +269,8 @@ def deliver_recording(args: argparse.Namespace, write: Any) -> None:
     if path is None:
         return
     try:
-        write(path)
-    except (OSError, RuntimeError) as error:
+        write_output(path, write)
+    except RuntimeError as error:
         raise InputError(f"cannot write {path}: {error}") from None
     if spawn:
         viewer = viewing.spawn_viewer(path)
@@ -301,20 +298,23 @@ def write_rrd(args: argparse.Namespace, runs: Sequence[Any], by_scenario: bool =
 
 
 def check_outputs(args: argparse.Namespace) -> None:
-    """Refuses two outputs of one command on the same file (--json, --rrd, --series, ...)."""
-    seen: dict[pathlib.Path, str] = {}
-    for key in ("json", "rrd", "series", "png", "markdown", "save_params", "save_compensation"):
-        value = getattr(args, key, None)
-        if value is None:
-            continue
-        option = key.replace("_", "-")
-        if pathlib.Path(value).name.startswith("-"):
-            raise InputError(f"--{option} {value!r}: a file name starting with '-' could be "
-                             f"read as an option; write ./{value} if you mean it")
-        path = pathlib.Path(value).resolve()
-        if path in seen:
-            raise InputError(f"--{option} {value}: the same file as --{seen[path]}")
-        seen[path] = option
+    """Refuses, before the work, outputs that cannot be written, that are one of the
+    command's inputs, or two on one file (:mod:`.output_paths`)."""
+    from .output_paths import check_outputs as check
+
+    check(args)
+
+
+def write_output(path: str | pathlib.Path, write: Any) -> None:
+    """Runs ``write(temporary_path)`` and renames the result onto ``path``
+    (:func:`twin.outputs.atomic_output`); an OSError is one line naming the file."""
+    from gantry_twin.twin.outputs import atomic_output
+
+    try:
+        with atomic_output(path) as temporary:
+            write(temporary)
+    except OSError as error:
+        raise InputError(f"cannot write {path}: {error.strerror or error}") from None
 
 
 def write_partial_campaign(args: argparse.Namespace, stop: Any) -> int:

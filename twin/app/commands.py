@@ -28,6 +28,7 @@ from .cli_support import (
     supervision_options,
     sysid_rows,
     write_json,
+    write_output,
     write_partial_campaign,
     write_rrd,
     write_series_files,
@@ -214,10 +215,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
         write_json(args.json, result)
     write_rrd(args, [], campaign=campaign, identified=result)
     if args.save_params is not None:
-        try:
-            save_parameters(campaign.identified, args.save_params)
-        except OSError as error:
-            raise InputError(f"cannot write {args.save_params}: {error.strerror}") from None
+        write_output(args.save_params,
+                     lambda path: save_parameters(campaign.identified, path))
         print(f"wrote {args.save_params}")
     return 0
 
@@ -238,9 +237,9 @@ def _identify_maps(args: argparse.Namespace, params: Any, machine: dict[str, Any
         Bench(twin, params.L_b, params.L_h, drive=machine["realism"].drive))
     tables.print_maps(document)
     if args.save_compensation is not None:
-        save_compensation(compensation, args.save_compensation,
-                          "identified by gantry-twin identify: traverses at 40 mm/s, moves at "
-                          "0.25-16 mm/s, the drives' settings")
+        write_output(args.save_compensation, lambda path: save_compensation(
+            compensation, path, "identified by gantry-twin identify: traverses at 40 mm/s, "
+            "moves at 0.25-16 mm/s, the drives' settings"))
         print(f"wrote {args.save_compensation}")
     print()
     return compensation, document
@@ -268,48 +267,49 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from gantry_twin.identification import comparison
     from gantry_twin.identification.validation import validate_model
+    from gantry_twin.twin.outputs import moved_into
 
+    from .frequency import bode_figure
     from .paper import claims_table
     from .report import write_report
 
+    check_outputs(args)
     params = machine_params(args.params)
     runs = experiments_with_progress(params)
     campaign = identify_with_progress(params)
     identified = comparison(campaign, params)
     validation = validate_model(params, campaign.identified)
+    bode = _bode_for_report(params)
+    out = pathlib.Path(args.out)
     try:
-        _bode_for_report(pathlib.Path(args.out), params)
-        files = write_report(pathlib.Path(args.out), runs, claims_table(runs), validation,
-                             identified)
+        with moved_into(out) as staging:  # each file whole, or the old one kept
+            bode_figure(staging / "fig_frf_loops.png", *bode)
+            files = write_report(staging, runs, claims_table(runs), validation, identified)
     except OSError as error:
-        raise InputError(f"cannot write {args.out}: {error.strerror}") from None
+        raise InputError(f"cannot write {args.out}: {error.strerror or error}") from None
     for path in files:
-        print(f"wrote {path}")
+        print(f"wrote {out / path.name}")
     return 0
 
 
-def _bode_for_report(out: pathlib.Path, params: Any) -> None:
-    """fig_frf_loops.png: plant and loops of the baseline and both decoupled tunings."""
+def _bode_for_report(params: Any) -> tuple[list[Any], Any]:
+    """fig_frf_loops.png's data: plant and loops of the baseline and both decoupled tunings."""
     from gantry_twin.twin.loops import analytic_plant
     from gantry_twin.twin.session import measure_loops
 
-    from .frequency import bode_figure
-
-    out.mkdir(parents=True, exist_ok=True)
     results = [measure_loops(name, params=params)
                for name in ("independent", "decoupled", "decoupled-unmatched")]
     analytic = analytic_plant(params, 0.0, results[0].data.frequency_hz,
                               1.0 / DEFAULT_CONTROL_RATE_HZ)
-    bode_figure(out / "fig_frf_loops.png", results, analytic)
+    return results, analytic
 
 
 def cmd_model(args: argparse.Namespace) -> int:
     from gantry_twin.twin.build import write_xml
 
-    try:
-        write_xml(machine_params(args.params), args.xml)
-    except OSError as error:
-        raise InputError(f"cannot write {args.xml}: {error.strerror}") from None
+    check_outputs(args)
+    params = machine_params(args.params)
+    write_output(args.xml, lambda path: write_xml(params, path))
     print(f"wrote {args.xml}; view it with: python -m mujoco.viewer --mjcf {args.xml}")
     return 0
 

@@ -186,6 +186,7 @@ def cmd_frf(args: argparse.Namespace) -> int:
         machine_params,
         realism_options,
         write_json,
+        write_output,
     )
 
     check_outputs(args)
@@ -209,14 +210,15 @@ def cmd_frf(args: argparse.Namespace) -> int:
         documents = [r.analysis.as_json() for r in results]
         write_json(args.json, documents[0] if len(documents) == 1 else {"results": documents})
     if args.png is not None:
-        bode_figure(args.png, results, analytic)
+        write_output(args.png, lambda path: bode_figure(path, results, analytic))
     if args.markdown is not None:
-        pathlib.Path(args.markdown).write_text(compact_markdown(results) + "\n"
-                                               + margins_markdown(results))
+        text = compact_markdown(results) + "\n" + margins_markdown(results)
+        write_output(args.markdown, lambda path: path.write_text(text, encoding="utf-8"))
     if args.rrd is not None:
         from gantry_twin.twin.viewing.bode import write_frf_recording
 
-        write_frf_recording(args.rrd, results, analytic, compact_markdown(results))
+        write_output(args.rrd, lambda path: write_frf_recording(path, results, analytic,
+                                                                compact_markdown(results)))
     return 0
 
 
