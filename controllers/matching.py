@@ -22,6 +22,7 @@ import dataclasses
 import functools
 import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +31,21 @@ from gantry_twin.models import GantryParameters
 from .base import Controller
 from .kit import CHANNELS, Bandwidth
 
-__all__ = ["PREDICTION_PERIOD_S", "Prediction", "crossovers", "match", "predict"]
+__all__ = ["PREDICTION_PERIOD_S", "DesignError", "Prediction", "crossovers", "match", "predict"]
+
+
+class DesignError(ValueError):
+    """A matched design that fails for the parameters it is given (a loop with no
+    crossover, a NaN in the prediction): bad input, the parameter set's."""
+
+
+def _designed(what: str, design: Callable[[], Any]) -> Any:
+    """``design()``, its numerical failures as a :class:`DesignError` naming ``what``."""
+    try:
+        return design()
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
+        raise DesignError(f"the matched design of {what} fails for these parameters: "
+                          f"{error}") from None
 
 PREDICTION_PERIOD_S = 0.1
 """Period of the offline multisine, s: lines every 10 Hz from 10 to 500 Hz (the crossover is
@@ -206,7 +221,8 @@ def matched(factory: Factory, free: tuple[str, ...] = CHANNELS) -> Factory:
     @functools.wraps(factory)
     def build(params: GantryParameters, dt: float, force_limits: Sequence[float],
               bandwidth: Bandwidth) -> Controller:
-        spec = _matched_spec(factory, params, dt, bandwidth, free)
+        spec = _designed(getattr(factory, "__name__", "a controller"),
+                         lambda: _matched_spec(factory, params, dt, bandwidth, free))
         controller = factory(params, dt, force_limits, spec)
         controller.design += (f"; {', '.join(free)} matched to the baseline's predicted "
                               "crossovers")
@@ -244,7 +260,7 @@ def matched_cross_coupled(params: GantryParameters, dt: float, force_limits: Seq
     (its integral ``MATCHED_COUPLING_INTEGRAL``); X and Y are the baseline's loops."""
     from .schemes import CrossCoupled
 
-    ratio = _coupling_ratio(params, dt, bandwidth)
+    ratio = _designed("cross-coupling", lambda: _coupling_ratio(params, dt, bandwidth))
     controller = CrossCoupled(params, dt, force_limits, bandwidth,
                               ratios=(ratio, MATCHED_COUPLING_INTEGRAL, 0.0))
     controller.design += "; coupling kp solved for the baseline's predicted yaw crossover"

@@ -97,7 +97,7 @@ def run_campaign(bench: Bench, progress: Callable[[str], None] | None = None) ->
     for experiment in EXPERIMENTS:
         try:
             result = experiment(bench, known)
-        except Exception:
+        except (Exception, interrupt.Stopped):  # Stopped: the signal's deadline, in a fit
             if interrupt.received() is None:
                 raise
             result = None  # its run was cut short: the fit's failure is the signal's

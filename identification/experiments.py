@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterable, Mapping
+from typing import Any
 
 import numpy as np
 import scipy.signal
@@ -37,7 +38,7 @@ from .windows import oscillation_columns
 from .windows import rows as _rows
 from .windows import without_detent as _without_detent
 
-__all__ = ["Bench", "ExperimentResult", "Known"]
+__all__ = ["Bench", "ExperimentResult", "Known", "RunFaultError", "SaturationError"]
 
 Known = Mapping[str, Estimate]
 """Estimates from earlier experiments, by Table I symbol (k_b = k_b1 + k_b2 ...)."""
@@ -89,7 +90,7 @@ class Bench:
         recording = simulate(self.twin, controller, program.reference(),
                              control_rate_hz=self.rate_hz)
         if recording.fault is not None:
-            raise RuntimeError(f"identification run faulted: {recording.fault.reason}")
+            raise RunFaultError("identification run", recording.fault)
         if saturated_time(recording.force, self.twin.force_limits, 1.0 / self.rate_hz) > 0.0:
             raise SaturationError("a motor saturated during an identification run")
         return recording
@@ -124,6 +125,15 @@ class Bench:
 
 class SaturationError(RuntimeError):
     """A motor reached its force limit: the experiment's amplitudes were too large."""
+
+
+class RunFaultError(RuntimeError):
+    """An identification run stopped on a fault (a diverged machine, a limit, a signal)."""
+
+    def __init__(self, what: str, fault: Any) -> None:
+        super().__init__(f"{what} faulted: {fault.name} at t = {fault.time:.4f} s: "
+                         f"{fault.reason}")
+        self.fault = fault
 
 
 @dataclasses.dataclass(frozen=True)

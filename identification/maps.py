@@ -32,7 +32,7 @@ from gantry_twin.controllers.compensation import AXES, Compensation, DetentMap, 
 from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.twin import simulate
 
-from .experiments import Bench
+from .experiments import Bench, RunFaultError
 
 __all__ = ["MAP_SPEED_M_S", "MapFits", "identify_maps"]
 
@@ -180,7 +180,7 @@ def identify_maps(bench: Bench) -> MapFits:
                                      bench.bandwidth)
         recording = simulate(bench.twin, controller, reference, control_rate_hz=bench.rate_hz)
         if recording.fault is not None:
-            raise RuntimeError(f"map traverse faulted: {recording.fault.reason}")
+            raise RunFaultError("map traverse", recording.fault)
         for i in axes:
             grid, forth, back = _passes(recording.position[:, i], recording.force[:, i],
                                         recording.velocity[:, i], stroke)

@@ -23,7 +23,7 @@ from gantry_twin.controllers import IndependentAxis
 from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.twin import simulate
 
-from .experiments import Bench
+from .experiments import Bench, RunFaultError
 from .signals import applied_force
 
 __all__ = ["AMPLITUDE_N", "LINES_HZ", "bristles"]
@@ -89,7 +89,7 @@ def bristles(bench: Bench, axes: Sequence[int]) -> dict[int, tuple[float, float]
     recording = simulate(bench.twin, _Excited(loops, axes, rate), reference,
                          control_rate_hz=rate)
     if recording.fault is not None:
-        raise RuntimeError(f"standstill excitation faulted: {recording.fault.reason}")
+        raise RunFaultError("standstill excitation", recording.fault)
     force = (recording.force if bench.drive is None
              else applied_force(recording.force, bench.drive, 1.0 / rate))
     # The force of a tick acts over its interval: pair it with the mid-interval position.

@@ -112,8 +112,9 @@ def test_model_writes_a_loadable_mjcf(tmp_path: pathlib.Path) -> None:
 
 def test_model_to_unwritable_path_exits_2(tmp_path: pathlib.Path,
                                           capsys: pytest.CaptureFixture[str]) -> None:
-    _one_line_error(capsys, main(["model", "--xml", str(tmp_path / "no" / "x.xml")]),
-                    "cannot write")
+    (tmp_path / "file").write_text("")
+    _one_line_error(capsys, main(["model", "--xml", str(tmp_path / "file" / "x.xml")]),
+                    "not a folder")
 
 
 def test_bench_reports_the_ratio(tmp_path: pathlib.Path) -> None:

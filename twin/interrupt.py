@@ -11,7 +11,8 @@ signal number. A second signal ends the process at once.
 Code that checks nothing (a user's controller that sleeps or loops, at import
 or in a tick) is stopped by a deadline: ``GRACE_S`` after the first signal,
 :class:`Stopped` is raised in the main thread wherever it is, unless outputs
-are being written (:func:`shielded`). The same SIGALRM watchdog, ticking every
+are being written (:func:`shielded`) or the signal was seen already
+(:func:`received`: the code that asked stops by itself). The same SIGALRM watchdog, ticking every
 ``WATCHDOG_PERIOD_S``, asks the probes of running simulations (:func:`watching`)
 whether their tick is stuck: no per-tick cost, one timer per run.
 """
@@ -35,9 +36,9 @@ EXIT_CODES = {int(signal.SIGINT): 130, int(signal.SIGTERM): 143}
 """Exit code of a command stopped by each signal (128 + its number)."""
 RECEIVED: list[int] = []
 """The signals received since :func:`install` (the runner reads this list each tick)."""
-GRACE_S = 0.5
+GRACE_S = 0.75
 """How long after the first signal code that checks none is left running, s."""
-WATCHDOG_PERIOD_S = 0.25
+WATCHDOG_PERIOD_S = 0.2
 """Period of the SIGALRM watchdog while a deadline or a probe is armed, s."""
 DEFAULT_TICK_TIMEOUT_S = 5.0
 """Longest wall time one control tick (a controller's update or reset) may take, s."""
@@ -91,6 +92,8 @@ def _rearm() -> None:
 def _alarm(signum: int, frame: FrameType | None) -> None:
     now = time.monotonic()
     deadline = _STATE["deadline"]
+    if deadline is None and not _PROBES:
+        _rearm()  # the deadline was acknowledged meanwhile: nothing left to watch
     if deadline is not None and now >= deadline:
         _STATE["deadline"] = None
         _rearm()
@@ -184,8 +187,15 @@ def tick_timeout(seconds: float | None) -> Iterator[None]:
 
 
 def received() -> int | None:
-    """The first signal received, or None."""
-    return RECEIVED[0] if RECEIVED else None
+    """The first signal received, or None.
+
+    Asking is acknowledging: code that checks the signal stops by itself, so the
+    deadline is called off (what follows is the writing of the finished work).
+    """
+    if not RECEIVED:
+        return None
+    _STATE["deadline"] = None
+    return RECEIVED[0]
 
 
 def reset() -> None:

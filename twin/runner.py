@@ -246,7 +246,8 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
             if any(warnings.tolist()):  # a third of ndarray.any()'s cost per tick
                 raise Trip(_warning_fault(twin, warnings, k, dt))
             if signals:
-                raise Trip(Fault(f"interrupted by {interrupt.signal_name(signals[0])}",
+                signum = interrupt.received()  # seen: the deadline is called off
+                raise Trip(Fault(f"interrupted by {interrupt.signal_name(signum or signals[0])}",
                                  k * dt, "interrupted"))
             if check is not None:
                 check(k, row, meas, force)

@@ -7,6 +7,7 @@ from typing import Any
 
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller, make_controller
 from gantry_twin.controllers.compensation import Compensated, Compensation
+from gantry_twin.controllers.user import ControllerError, ControllerOutputError
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
@@ -140,7 +141,12 @@ def measure_loops(controller: str | Controller = "independent", *,
     believed = model_params or params
     if isinstance(controller, str):
         controller = make_controller(controller, believed, dt, twin.force_limits, bandwidth)
-    design = crossovers(controller, believed, dt, y)
+    try:  # the prediction calls the controller offline: a user's code may fail there
+        design = crossovers(controller, believed, dt, y)
+    except (ControllerError, ControllerOutputError) as error:
+        name = ("bad_controller_output" if isinstance(error, ControllerOutputError)
+                else "controller_error")
+        raise FrfRunError(Fault(str(error), 0.0, name), "predicting its loops") from None
     if compensation is not None:
         controller = Compensated(controller, compensation, believed, dt)
     data = measure_frf(twin, controller, y, excitation, control_rate_hz)
@@ -151,8 +157,8 @@ def measure_loops(controller: str | Controller = "independent", *,
 
 
 class FrfRunError(RuntimeError):
-    """The measurement run faulted (a loop unstable, a limit tripped)."""
+    """The measurement faulted (a loop unstable, a limit tripped, the controller raised)."""
 
-    def __init__(self, fault: Fault) -> None:
-        super().__init__(f"the FRF run faulted at {fault.time:.4g} s: {fault.reason}")
+    def __init__(self, fault: Fault, during: str = "the FRF run") -> None:
+        super().__init__(f"{fault.name} {during} at {fault.time:.4g} s: {fault.reason}")
         self.fault = fault

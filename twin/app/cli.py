@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from gantry_twin.controllers import CONTROLLERS
+from gantry_twin.controllers.matching import DesignError
 from gantry_twin.twin import interrupt
 from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.twin.scenarios import MAX_DURATION_S
@@ -23,6 +24,8 @@ from gantry_twin.twin.series import SERIES_FORMATS
 from . import commands, frequency, studies
 from .cli_support import (
     EXIT_BAD_INPUT,
+    EXIT_FAULT,
+    FaultError,
     InputError,
     add_compensation_option,
     add_realism_options,
@@ -30,6 +33,7 @@ from .cli_support import (
     control_rate,
     controller_list,
     controller_name,
+    design_failure,
     positive_float,
     positive_int,
     series_path,
@@ -256,6 +260,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _run_command(argv: Sequence[str] | None) -> tuple[int, bool]:
     """(exit code, whether the signal deadline had to stop the command)."""
+    args = None
     try:
         args = _parser().parse_args(argv)
         limit = getattr(args, "tick_timeout", interrupt.DEFAULT_TICK_TIMEOUT_S)
@@ -263,9 +268,13 @@ def _run_command(argv: Sequence[str] | None) -> tuple[int, bool]:
             return int(args.func(args)), False
     except interrupt.Stopped:
         return 0, True
+    except FaultError as error:
+        print(f"gantry-twin: {error}", file=sys.stderr)
+        return EXIT_FAULT, False
     except ValueError as error:  # InputError, ParameterFileError, validation errors
         if interrupt.received() is None:  # after a signal, the signal is the news
-            print(f"gantry-twin: error: {error}", file=sys.stderr)
+            line = design_failure(args, error) if isinstance(error, DesignError) else error
+            print(f"gantry-twin: error: {line}", file=sys.stderr)
         return EXIT_BAD_INPUT, False
     except BrokenPipeError:
         # The reader (head, less) left early: not a failure of the run.

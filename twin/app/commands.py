@@ -22,6 +22,7 @@ from .cli_support import (
     check_outputs,
     compensation_option,
     deliver_recording,
+    identification_faults,
     machine_params,
     realism_options,
     report_faults,
@@ -198,7 +199,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     machine = realism_options(args)
     maps = None
     if args.save_compensation is not None or machine["realism"].active:
-        maps, document = _identify_maps(args, params, machine)
+        with identification_faults():
+            maps, document = _identify_maps(args, params, machine)
     try:
         campaign = identify_with_progress(params, **machine,
                                           compensation=maps)

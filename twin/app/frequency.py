@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import pathlib
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -177,38 +178,23 @@ def _controllers(args: argparse.Namespace) -> list[str]:
 
 def cmd_frf(args: argparse.Namespace) -> int:
     from gantry_twin.twin.loops import analytic_plant
-    from gantry_twin.twin.session import FrfRunError, measure_loops
 
-    from .cli_support import (
-        believed_params,
-        check_outputs,
-        compensation_option,
-        machine_params,
-        realism_options,
-        write_json,
-        write_output,
-    )
+    from .cli_support import check_outputs, machine_params, write_json, write_output
 
     check_outputs(args)
-    params, model = machine_params(args.params), believed_params(args)
-    machine = realism_options(args)
-    results = []
-    for name in _controllers(args):
-        print(f"measuring {name} (X, yaw, Y: {3 * 4} s simulated)", flush=True)
-        try:
-            results.append(measure_loops(name, params=params, model_params=model, y=args.y,
-                                         control_rate_hz=args.control_rate, **machine,
-                                         **compensation_option(args)))
-        except FrfRunError as fault:
-            print(f"gantry-twin: {name}: {fault}")
-            return 3
-    print()
-    print_frf(results)
-    dt = 1.0 / args.control_rate
-    analytic = analytic_plant(params, args.y, results[0].data.frequency_hz, dt)
+    results, failed = _measure_all(args)
+    if results:
+        print()
+        print_frf(results)
+    documents = [r.analysis.as_json() for r in results]
     if args.json is not None:
-        documents = [r.analysis.as_json() for r in results]
-        write_json(args.json, documents[0] if len(documents) == 1 else {"results": documents})
+        payload = documents[0] if len(documents) == 1 and not failed else {
+            "results": documents, **({"failed": failed} if failed else {})}
+        write_json(args.json, payload)
+    if not results:
+        return 3
+    analytic = analytic_plant(machine_params(args.params), args.y,
+                              results[0].data.frequency_hz, 1.0 / args.control_rate)
     if args.png is not None:
         write_output(args.png, lambda path: bode_figure(path, results, analytic))
     if args.markdown is not None:
@@ -219,23 +205,60 @@ def cmd_frf(args: argparse.Namespace) -> int:
 
         write_output(args.rrd, lambda path: write_frf_recording(path, results, analytic,
                                                                 compact_markdown(results)))
-    return 0
+    return 3 if failed else 0
+
+
+def _measure_all(args: argparse.Namespace) -> tuple[list[FrfResult], dict[str, Any]]:
+    """Every controller's measurement; a faulted one is a line and an entry of ``failed``."""
+    import dataclasses
+
+    from gantry_twin.twin import interrupt
+    from gantry_twin.twin.session import FrfRunError, measure_loops
+
+    from .cli_support import (
+        believed_params,
+        compensation_option,
+        machine_params,
+        realism_options,
+    )
+
+    params, model = machine_params(args.params), believed_params(args)
+    machine = realism_options(args)
+    results, failed = [], {}
+    for name in _controllers(args):
+        print(f"measuring {name} (X, yaw, Y: {3 * 4} s simulated)", flush=True)
+        try:
+            results.append(measure_loops(name, params=params, model_params=model, y=args.y,
+                                         control_rate_hz=args.control_rate, **machine,
+                                         **compensation_option(args)))
+        except FrfRunError as fault:
+            if interrupt.received() is not None:
+                break  # the signal's stop, not the controller's fault: main says it
+            print(f"gantry-twin: {name}: {fault}", file=sys.stderr)
+            failed[name] = dataclasses.asdict(fault.fault)
+        if interrupt.received() is not None:
+            break
+    return results, failed
 
 
 def measured_crossovers(names: Sequence[str], params: Any, model: Any, machine: dict[str, Any],
-                        rate_hz: float) -> dict[str, dict[str, float | None]]:
-    """Each controller's measured crossover per channel at Y = 0, Hz (the quick excitation)."""
+                        rate_hz: float) -> dict[str, dict[str, Any]]:
+    """Each controller's measured crossover per channel at Y = 0, Hz (the quick excitation);
+    a controller whose measurement faulted has None and ``"fault"``, the reason."""
+    from gantry_twin.twin import interrupt
     from gantry_twin.twin.frf import QUICK_EXCITATION
     from gantry_twin.twin.session import FrfRunError, measure_loops
 
-    out: dict[str, dict[str, float | None]] = {}
+    out: dict[str, dict[str, Any]] = {}
     for name in names:
+        if interrupt.received() is not None:
+            break  # keep what is measured; start no other
         try:
             result = measure_loops(name, params=params, model_params=model,
                                    control_rate_hz=rate_hz, excitation=QUICK_EXCITATION,
                                    **machine)
-        except FrfRunError:
-            out[name] = dict.fromkeys(CHANNELS)
+        except FrfRunError as fault:
+            out[name] = {**dict.fromkeys(CHANNELS), "fault": str(fault)}
             continue
         out[name] = {c: m.crossover_hz for c, m in result.analysis.loops.items()}
     return out
@@ -246,5 +269,6 @@ def print_crossovers(crossovers: dict[str, dict[str, float | None]]) -> None:
     print("\nmeasured crossovers at Y = 0 (gantry-twin frf; the loops are matched when the "
           "channels agree):")
     for name, by_channel in crossovers.items():
-        cells = ", ".join(f"{c} {_cell(v)} Hz" for c, v in by_channel.items())
-        print(f"  {name:<20} {cells}")
+        cells = ", ".join(f"{c} {_cell(by_channel[c])} Hz" for c in CHANNELS)
+        fault = f" (not measured: {by_channel['fault']})" if "fault" in by_channel else ""
+        print(f"  {name:<20} {cells}{fault}")

@@ -8,6 +8,8 @@ from typing import Any
 from gantry_twin.models import GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
+from .cli_support import identification_faults
+
 __all__ = ["experiments_with_progress", "identify_with_progress", "with_progress"]
 
 
@@ -50,8 +52,9 @@ def identify_with_progress(params: GantryParameters, realism: Realism = EXACT,
     interval = 1 if realism.encoder is None else 20
     bench = Bench(GantryTwin(params, realism=realism, seed=seed), params.L_b, params.L_h,
                   interval=interval, compensation=compensation, drive=realism.drive)
-    return with_progress(len(EXPERIMENTS), "identification", "experiment",
-                          lambda done: run_campaign(bench, progress=done))
+    with identification_faults():
+        return with_progress(len(EXPERIMENTS), "identification", "experiment",
+                             lambda done: run_campaign(bench, progress=done))
 
 
 def experiments_with_progress(params: GantryParameters,
