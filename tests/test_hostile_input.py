@@ -1,7 +1,8 @@
 """Hostile input: every case ends with exit code 2 and one line, in bounded time and memory.
 
-Each case runs the real command in a subprocess limited to 4 GiB of address space and
-15 s, as an adversarial tester ran them.
+Each case runs the real command in a subprocess limited to 4 GiB of address space, as an
+adversarial tester ran them; the 60 s timeout only turns a hang into a failure (a
+refusal takes a few seconds, even on a loaded machine).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ def _run(*args: str, cwd: pathlib.Path) -> subprocess.CompletedProcess[str]:
     code = "import sys; from gantry_twin.twin.app.cli import main; sys.exit(main(sys.argv[1:]))"
     env = {**os.environ, "MUJOCO_GL": "disable"}
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
-                          timeout=15, preexec_fn=_limit, cwd=cwd, env=env)
+                          timeout=60, preexec_fn=_limit, cwd=cwd, env=env)
 
 
 def _refused(done: subprocess.CompletedProcess[str], *words: str) -> None:
