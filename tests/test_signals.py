@@ -185,3 +185,16 @@ def test_identify_keeps_the_experiments_finished_before_the_signal(
     assert payload["interrupted"] is True and payload["fault"]["name"] == "interrupted"
     assert 2 <= len(payload["experiments"]) < 7
     assert payload["estimates"]  # what the finished experiments found
+
+
+def test_paper_keeps_the_runs_finished_before_the_signal(tmp_path: pathlib.Path) -> None:
+    json_path = tmp_path / "paper.json"
+    process = _start(["paper", "--no-frf", "--json", str(json_path)], tmp_path)
+    before = _when_line(process, "experiments: 6/24 runs done")
+    done = _finish(process, signal.SIGTERM, before)
+    assert done.returncode == 143, done.stderr
+    assert "Traceback" not in done.stderr
+    payload = json.loads(json_path.read_text())
+    assert payload["interrupted"] is True
+    finished = payload["runs"]["p2p-sync"]
+    assert len(finished) >= 6 and finished["independent"]["peak_tracking_error_m"] < 1e-3

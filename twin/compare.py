@@ -125,9 +125,14 @@ def compare(scenario: Scenario, controllers: Sequence[ControllerChoice] | None =
     seed = resolve_seed(realism, seed)
     runs: dict[str, RunResult] = {}
     for choice in chosen:
-        run = run_scenario(scenario, choice, params=params, model_params=model_params,
-                           control_rate_hz=control_rate_hz, bandwidth=bandwidth,
-                           realism=realism, seed=seed, **supervision)
+        try:
+            run = run_scenario(scenario, choice, params=params, model_params=model_params,
+                               control_rate_hz=control_rate_hz, bandwidth=bandwidth,
+                               realism=realism, seed=seed, **supervision)
+        except interrupt.Stopped:  # the signal's deadline, while a design was computed
+            if not runs:
+                raise
+            break  # keep the finished runs
         label = choice if isinstance(choice, str) else run.controller.name
         if label in runs:
             raise ValueError(f"controller '{label}' is listed twice")

@@ -25,7 +25,6 @@ from . import commands, frequency, studies
 from .cli_support import (
     EXIT_BAD_INPUT,
     EXIT_FAULT,
-    FaultError,
     InputError,
     add_compensation_option,
     add_realism_options,
@@ -33,11 +32,11 @@ from .cli_support import (
     control_rate,
     controller_list,
     controller_name,
-    design_failure,
     positive_float,
     positive_int,
     series_path,
 )
+from .failures import FaultError, design_failure
 from .frequency import stroke_position
 
 __all__ = ["main"]

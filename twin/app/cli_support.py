@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import pathlib
 import subprocess
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
@@ -20,7 +19,6 @@ from . import tables
 __all__ = [
     "EXIT_BAD_INPUT",
     "EXIT_FAULT",
-    "FaultError",
     "InputError",
     "add_compensation_option",
     "add_realism_options",
@@ -32,8 +30,6 @@ __all__ = [
     "controller_list",
     "controller_name",
     "deliver_recording",
-    "design_failure",
-    "identification_faults",
     "machine_params",
     "positive_float",
     "positive_int",
@@ -55,22 +51,6 @@ EXIT_FAULT = 3
 
 class InputError(ValueError):
     """Bad user input: reported as one line with exit code 2."""
-
-
-class FaultError(RuntimeError):
-    """Work that faulted with nothing to keep (an identification run that diverged):
-    reported as one line with exit code 3."""
-
-
-@contextlib.contextmanager
-def identification_faults() -> Iterator[None]:
-    """A faulted or saturated identification run as a :class:`FaultError`."""
-    from gantry_twin.identification.experiments import RunFaultError, SaturationError
-
-    try:
-        yield
-    except (RunFaultError, SaturationError) as error:
-        raise FaultError(f"identification stopped: {error}") from None
 
 
 def positive_float(text: str) -> float:
@@ -364,22 +344,6 @@ def report_faults(runs: Sequence[Any]) -> int:
                   "up to the trip", file=sys.stderr)
             code = EXIT_FAULT
     return code
-
-
-def design_failure(args: argparse.Namespace, error: Exception) -> str:
-    """The line for a matched design that fails: the parameter file, and its key
-    farthest from Table I (the likeliest cause)."""
-    option = "--model-params" if getattr(args, "model_params", None) else "--params"
-    path = getattr(args, option[2:].replace("-", "_"), None)
-    if path is None:
-        return str(error)
-    params = load_parameters(path)
-    ratios = {key: abs(math.log(abs(getattr(params, key)) / abs(value)))
-              for key, value in TABLE_I.as_dict().items()
-              if value and getattr(params, key)}
-    key = max(ratios, key=ratios.__getitem__)
-    return (f"{option} {path}: {error} (its key farthest from Table I: {key} = "
-            f"{getattr(params, key):g}, Table I {getattr(TABLE_I, key):g})")
 
 
 def believed_params(args: argparse.Namespace) -> GantryParameters | None:

@@ -22,7 +22,6 @@ from .cli_support import (
     check_outputs,
     compensation_option,
     deliver_recording,
-    identification_faults,
     machine_params,
     realism_options,
     report_faults,
@@ -34,6 +33,7 @@ from .cli_support import (
     write_rrd,
     write_series_files,
 )
+from .failures import identification_faults
 from .frequency import measured_crossovers, print_crossovers
 from .progress import experiments_with_progress, identify_with_progress
 
@@ -125,6 +125,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
     params, model = machine_params(args.params), believed_params(args)
     machine = realism_options(args)
     runs = experiments_with_progress(params, model)
+    if interrupt.received() is not None:
+        return _paper_interrupted(args, runs)
     rows = claims_table(runs)
     tables.print_claims(rows)
     payload: dict[str, Any] = {"claims": rows}
@@ -136,6 +138,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
                          "friction ripple to compensate")
     if machine["realism"].active:
         real = experiments_with_progress(params, model, **machine)
+        if interrupt.received() is not None:
+            return _paper_interrupted(args, runs)
         payload["claims_realism"] = claims_table(real)
         payload["realism"], payload["seed"] = machine["realism"].as_dict(), machine["seed"]
         print(f"\nunder realism ({', '.join(machine['realism'].active)}):")
@@ -157,6 +161,16 @@ def cmd_paper(args: argparse.Namespace) -> int:
     if args.json is not None:
         write_json(args.json, payload)
     return report_faults(faulted)
+
+
+def _paper_interrupted(args: argparse.Namespace, runs: Any) -> int:
+    """paper stopped by a signal: --json gets the runs of the exact twin finished before it
+    (the claims need them all)."""
+    from .paper import finished_runs
+
+    if args.json is not None:
+        write_json(args.json, finished_runs(runs))
+    return 0
 
 
 def cmd_gains(args: argparse.Namespace) -> int:

@@ -71,14 +71,26 @@ def run_experiments(params: GantryParameters = TABLE_I,
     for name in dict.fromkeys(claim.scenario for claim in CLAIMS):
         runs[name] = {}
         for controller in built_ins():
-            runs[name][controller] = run_scenario(SCENARIOS[name], controller, params=params,
-                                                  model_params=model_params,
-                                                  bandwidth=bandwidth, **machine)
+            try:
+                runs[name][controller] = run_scenario(
+                    SCENARIOS[name], controller, params=params, model_params=model_params,
+                    bandwidth=bandwidth, **machine)
+            except interrupt.Stopped:  # the signal's deadline, while a design was computed
+                return runs
             if progress is not None:
                 progress(f"{name} {controller}")
             if interrupt.received() is not None:
                 return runs
     return runs
+
+
+def finished_runs(runs: dict[str, dict[str, RunResult]]) -> dict[str, Any]:
+    """What an interrupted ``paper`` keeps: each finished run's metrics (and fault)."""
+    return {"interrupted": True,
+            "runs": {scenario: {name: run.as_json()["metrics"] | (
+                {"fault": run.as_json()["fault"]} if run.recording.fault else {})
+                for name, run in by_controller.items()}
+                for scenario, by_controller in runs.items()}}
 
 
 def claims_table(runs: dict[str, dict[str, RunResult]]) -> list[dict[str, Any]]:

@@ -8,7 +8,7 @@ from typing import Any
 from gantry_twin.models import GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
-from .cli_support import identification_faults
+from .failures import identification_faults
 
 __all__ = ["experiments_with_progress", "identify_with_progress", "with_progress"]
 
