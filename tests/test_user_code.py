@@ -170,6 +170,20 @@ def test_a_tick_over_the_limit_is_the_fault_controller_timeout(
     _fault_line(done.stderr, "controller_timeout")
 
 
+def test_a_controller_that_hangs_offline_times_out_in_compare_s_crossovers(
+        user_file: pathlib.Path, tmp_path: pathlib.Path) -> None:
+    """The run faults on the limit; the crossover prediction calls it again, offline."""
+    out = tmp_path / "compare.json"
+    spec = f"{user_file}:Sleeps"
+    done = _subprocess("compare", "p2p-sync", "--controllers", f"independent,{spec}",
+                       "--tick-timeout", "0.5", "--json", str(out), cwd=tmp_path)
+    assert done.returncode == 3, done.stderr
+    payload = json.loads(out.read_text())
+    assert payload["faults"][spec]["name"] == "controller_timeout"
+    assert "controller_timeout" in payload["crossovers"][spec]["fault"]
+    assert payload["crossovers"]["independent"]["X"] is not None
+
+
 def test_the_tick_limit_is_an_option_checked_like_the_others(
         capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", "p2p-sync", "--tick-timeout", "0"]) == 2

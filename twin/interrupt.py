@@ -29,8 +29,9 @@ from collections.abc import Callable, Iterator
 from types import FrameType
 
 __all__ = ["DEFAULT_TICK_TIMEOUT_S", "EXIT_CODES", "GRACE_S", "WATCHDOG_PERIOD_S",
-           "Interrupted", "Stopped", "installed", "received", "reset", "shielded",
-           "signal_name", "tick_timeout", "tick_timeout_s", "watching"]
+           "ControllerTimeout", "Interrupted", "Stopped", "installed", "received", "reset",
+           "shielded", "signal_name", "stall_probe", "tick_timeout", "tick_timeout_s",
+           "watching"]
 
 EXIT_CODES = {int(signal.SIGINT): 130, int(signal.SIGTERM): 143}
 """Exit code of a command stopped by each signal (128 + its number)."""
@@ -169,6 +170,30 @@ def watching(probe: Probe) -> Iterator[bool]:
         _rearm()
         if not own:
             signal.signal(signal.SIGALRM, signal.SIG_DFL)
+
+
+class ControllerTimeout(BaseException):
+    """Raised by the watchdog into a controller call that takes longer than the limit (a
+    BaseException: no ``except Exception`` in the controller's code swallows it)."""
+
+
+def stall_probe(counter: list[int], limit: float, describe: Callable[[int], str]) -> Probe:
+    """A watchdog probe: :class:`ControllerTimeout` when ``counter[0]`` (calls or ticks
+    done, advanced by the watched code) stays put more than ``limit`` s of wall time;
+    ``describe(counter[0])`` says what is stuck. No cost to the watched code."""
+    seen = [-1, time.monotonic(), time.monotonic()]  # count, since, last call
+
+    def probe(now: float) -> None:
+        if now - seen[2] > 4 * WATCHDOG_PERIOD_S:
+            seen[1] = now  # the process was stopped or starved, not the controller
+        seen[2] = now
+        if counter[0] != seen[0]:
+            seen[0], seen[1] = counter[0], now
+        elif now - seen[1] > limit:
+            raise ControllerTimeout(f"{describe(counter[0])} took more than {limit:g} s "
+                                    "(--tick-timeout)")
+
+    return probe
 
 
 def tick_timeout_s() -> float | None:

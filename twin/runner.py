@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -35,7 +34,6 @@ from .supervision import AXES, Fault, Limits, Supervisor, Trip
 
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
-    "ControllerTimeout",
     "Fault",
     "Recording",
     "SimulationBusyError",
@@ -51,29 +49,6 @@ _CALLS_PER_STEP = {int(mujoco.mjtIntegrator.mjINT_RK4): 4}
 
 class SimulationBusyError(RuntimeError):
     """Another control callback is installed in this process."""
-
-
-class ControllerTimeout(BaseException):
-    """Raised by the watchdog into a tick that takes longer than the limit (a
-    BaseException: no ``except Exception`` in the controller's code swallows it)."""
-
-
-def _tick_watch(done: list[int], limit: float, dt: float) -> interrupt.Probe:
-    """A watchdog probe: raises :class:`ControllerTimeout` when tick ``done[0]`` has
-    lasted more than ``limit`` s of wall time (no cost per tick: it reads the counter)."""
-    seen = [-1, time.monotonic(), time.monotonic()]  # tick, since, last call
-
-    def probe(now: float) -> None:
-        if now - seen[2] > 4 * interrupt.WATCHDOG_PERIOD_S:
-            seen[1] = now  # the process was stopped or starved, not the controller
-        seen[2] = now
-        if done[0] != seen[0]:
-            seen[0], seen[1] = done[0], now
-        elif now - seen[1] > limit:
-            raise ControllerTimeout(f"tick {done[0]} at t = {done[0] * dt:.4f} s took more "
-                                    f"than {limit:g} s (--tick-timeout)")
-
-    return probe
 
 
 @dataclasses.dataclass(frozen=True)
@@ -331,7 +306,7 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     data = twin.data
     limit = interrupt.tick_timeout_s()
     watch = contextlib.nullcontext() if limit is None else interrupt.watching(
-        _tick_watch(done, limit, dt))
+        interrupt.stall_probe(done, limit, lambda k: f"tick {k} at t = {k * dt:.4f} s"))
     with _installed(callback), watch:
         try:
             controller.reset()
@@ -344,7 +319,7 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
             fault = Fault(str(error), _last_tick(done, dt), "bad_controller_output")
         except ControllerError as error:
             fault = Fault(str(error), _last_tick(done, dt), "controller_error")
-        except ControllerTimeout as error:
+        except interrupt.ControllerTimeout as error:
             fault = Fault(f"controller {controller.name}: {error}", _last_tick(done, dt),
                           "controller_timeout")
         except interrupt.Stopped as error:  # the deadline, in a tick that would not end

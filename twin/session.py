@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from typing import Any
 
@@ -11,6 +12,7 @@ from gantry_twin.controllers.user import ControllerError, ControllerOutputError
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
+from . import interrupt
 from .frf import DEFAULT_EXCITATION, Excitation, FrfData, measure_frf
 from .injection import Injection
 from .machine import GantryTwin
@@ -132,8 +134,6 @@ def measure_loops(controller: str | Controller = "independent", *,
     Arguments as :func:`run_scenario`'s; the design crossovers are those the
     controller's feedback predicts on the linear model of what it believes.
     """
-    from gantry_twin.controllers.matching import crossovers  # python-control, slycot
-
     from .loops import analyse
 
     twin = GantryTwin(params, realism=realism, seed=seed)
@@ -141,12 +141,7 @@ def measure_loops(controller: str | Controller = "independent", *,
     believed = model_params or params
     if isinstance(controller, str):
         controller = make_controller(controller, believed, dt, twin.force_limits, bandwidth)
-    try:  # the prediction calls the controller offline: a user's code may fail there
-        design = crossovers(controller, believed, dt, y)
-    except (ControllerError, ControllerOutputError) as error:
-        name = ("bad_controller_output" if isinstance(error, ControllerOutputError)
-                else "controller_error")
-        raise FrfRunError(Fault(str(error), 0.0, name), "predicting its loops") from None
+    design = _predicted_crossovers(controller, believed, dt, y)
     if compensation is not None:
         controller = Compensated(controller, compensation, believed, dt)
     data = measure_frf(twin, controller, y, excitation, control_rate_hz)
@@ -154,6 +149,44 @@ def measure_loops(controller: str | Controller = "independent", *,
         raise FrfRunError(data.fault)
     analysis = analyse(data, controller.name, params, dt, design, realism)
     return FrfResult(data, analysis, controller, params)
+
+
+class _Counted:
+    """A controller whose calls are counted, for the watchdog of the offline prediction."""
+
+    def __init__(self, controller: Controller) -> None:
+        self.inner, self.calls = controller, [0]
+        self.name, self.loops = controller.name, controller.loops
+
+    def reset(self) -> None:
+        self.calls[0] += 1
+        self.inner.reset()
+
+    def update(self, ref: Any, meas: Any) -> Any:
+        self.calls[0] += 1
+        return self.inner.update(ref, meas)
+
+
+def _predicted_crossovers(controller: Controller, believed: GantryParameters, dt: float,
+                          y: float) -> tuple[float, float, float]:
+    """The design crossovers, the controller called offline: what its code raises or a
+    call over the tick limit is the measurement's fault, as in the run."""
+    from gantry_twin.controllers.matching import crossovers  # python-control, slycot
+
+    counted = _Counted(controller)
+    limit = interrupt.tick_timeout_s()
+    watch = contextlib.nullcontext() if limit is None else interrupt.watching(
+        interrupt.stall_probe(counted.calls, limit, lambda k: f"offline call {k}"))
+    try:
+        with watch:
+            return crossovers(counted, believed, dt, y)  # type: ignore[arg-type]
+    except (ControllerError, ControllerOutputError, interrupt.ControllerTimeout) as error:
+        name = {ControllerOutputError: "bad_controller_output",
+                interrupt.ControllerTimeout: "controller_timeout"}.get(type(error),
+                                                                       "controller_error")
+        reason = str(error) if isinstance(error, RuntimeError) else \
+            f"controller {controller.name}: {error}"
+        raise FrfRunError(Fault(reason, 0.0, name), "predicting its loops") from None
 
 
 class FrfRunError(RuntimeError):

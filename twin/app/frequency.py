@@ -231,6 +231,8 @@ def _measure_all(args: argparse.Namespace) -> tuple[list[FrfResult], dict[str, A
             results.append(measure_loops(name, params=params, model_params=model, y=args.y,
                                          control_rate_hz=args.control_rate, **machine,
                                          **compensation_option(args)))
+        except interrupt.Stopped:  # the signal's deadline in a design: keep what is done
+            break
         except FrfRunError as fault:
             if interrupt.received() is not None:
                 break  # the signal's stop, not the controller's fault: main says it
@@ -257,6 +259,8 @@ def measured_crossovers(names: Sequence[str], params: Any, model: Any, machine: 
             result = measure_loops(name, params=params, model_params=model,
                                    control_rate_hz=rate_hz, excitation=QUICK_EXCITATION,
                                    **machine)
+        except interrupt.Stopped:  # the signal's deadline in a design: keep what is done
+            break
         except FrfRunError as fault:
             out[name] = {**dict.fromkeys(CHANNELS), "fault": str(fault)}
             continue
