@@ -96,6 +96,10 @@ class UserController:
                  force_limits: Sequence[float], bandwidth: Bandwidth) -> None:
         factory = load_factory(spec)
         self.spec = spec
+        target = spec.rpartition(":")[0]
+        self.source = spec + (f" ({pathlib.Path(target).resolve()})" if target.endswith(".py")
+                              else "")
+        """The spec and the file it names, for messages."""
         self.name: str = spec.rpartition(":")[2]
         self.loops: tuple[Any, ...] = ()
         self.design = f"user controller {spec}"
@@ -119,10 +123,8 @@ class UserController:
             self.feedforward = inner.feedforward  # the compensation's lead advances it
 
     def _error(self, what: str, error: BaseException) -> ControllerError:
-        target = self.spec.rpartition(":")[0]
-        where = f" ({pathlib.Path(target).resolve()})" if target.endswith(".py") else ""
         detail = f": {error}" if str(error) else ""
-        return ControllerError(f"controller {self.spec}{where}: {what} raised "
+        return ControllerError(f"controller {self.source}: {what} raised "
                                f"{type(error).__name__}{detail}")
 
     def _failed(self, ref: Sequence[float], meas: Sequence[float]) -> Any:
@@ -149,9 +151,9 @@ class UserController:
         try:
             f1, f2, fy = (float(value) for value in out)
         except (TypeError, ValueError):
-            raise ControllerOutputError(f"controller {self.name} returned {out!r}, not three "
-                                        "numbers (F1, F2, Fy)") from None
+            raise ControllerOutputError(f"controller {self.source} returned {out!r}, not "
+                                        "three numbers (F1, F2, Fy)") from None
         if not (math.isfinite(f1) and math.isfinite(f2) and math.isfinite(fy)):
-            raise ControllerOutputError(f"controller {self.name} returned {out!r}: "
+            raise ControllerOutputError(f"controller {self.source} returned {out!r}: "
                                         "forces must be finite")
         return f1, f2, fy

@@ -333,6 +333,7 @@ def cmd_model(args: argparse.Namespace) -> int:
 def cmd_verify(args: argparse.Namespace) -> int:
     from gantry_twin.twin.fidelity import fidelity_report
 
+    check_outputs(args)
     result = fidelity_report(machine_params(args.params))
     tables.print_fidelity(result)
     if args.json is not None:
@@ -343,6 +344,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from .bench import run_bench
 
+    check_outputs(args)
     if args.study:
         from .study_bench import run_study_bench
 
