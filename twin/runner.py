@@ -23,7 +23,7 @@ from dm_control.rl.control import PhysicsError
 from gantry_twin.controllers.base import Controller
 from gantry_twin.controllers.kit import Meas, Ref
 from gantry_twin.controllers.setpoint import Reference
-from gantry_twin.controllers.user import ControllerOutputError
+from gantry_twin.controllers.user import ControllerError, ControllerOutputError
 
 from . import interrupt
 from .build import ACTUATORS
@@ -221,7 +221,8 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
             if any(warnings.tolist()):  # a third of ndarray.any()'s cost per tick
                 raise Trip(_warning_fault(twin, warnings, k, dt))
             if signals:
-                raise Trip(Fault(f"interrupted by {interrupt.signal_name(signals[0])}",
+                signum = interrupt.received()  # seen: the deadline is called off
+                raise Trip(Fault(f"interrupted by {interrupt.signal_name(signum or signals[0])}",
                                  k * dt, "interrupted"))
             if check is not None:
                 check(k, row, meas, force)
@@ -272,8 +273,10 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     """Runs ``controller`` on ``twin`` along ``reference``, one tick per sample.
 
     The stage starts at rest at the first reference sample. A supervision
-    trip, a MuJoCo warning (bad qacc, ...) or an exception raised by the
-    controller stops the run cleanly; the returned recording then holds the
+    trip, a MuJoCo warning (bad qacc, ...), an exception raised by the
+    controller (in ``reset`` too), a tick longer than
+    :func:`interrupt.tick_timeout_s` (``controller_timeout``) or the deadline
+    after a signal stops the run cleanly; the returned recording then holds the
     ticks up to the fault (the tripping tick included) and names it.
 
     Args:
@@ -298,12 +301,15 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     if forces is not None:
         forces.reset()
     twin.reset(*reference.position[0])
-    controller.reset()
     callback = _make_callback(twin, loop, substeps, dt, buffers, done)
     fault = None
     data = twin.data
-    with _installed(callback):
+    limit = interrupt.tick_timeout_s()
+    watch = contextlib.nullcontext() if limit is None else interrupt.watching(
+        interrupt.stall_probe(done, limit, lambda k: f"tick {k} at t = {k * dt:.4f} s"))
+    with _installed(callback), watch:
         try:
+            controller.reset()
             while done[0] < n:
                 with twin.physics.check_invalid_state():
                     twin.step(min(chunk_ticks, n - done[0]) * substeps)
@@ -311,6 +317,13 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
             fault = trip.fault
         except ControllerOutputError as error:
             fault = Fault(str(error), _last_tick(done, dt), "bad_controller_output")
+        except ControllerError as error:
+            fault = Fault(str(error), _last_tick(done, dt), "controller_error")
+        except interrupt.ControllerTimeout as error:
+            fault = Fault(f"controller {controller.name}: {error}", _last_tick(done, dt),
+                          "controller_timeout")
+        except interrupt.Stopped as error:  # the deadline, in a tick that would not end
+            fault = Fault(str(error), _last_tick(done, dt), "interrupted")
         except PhysicsError as error:
             fault = Fault(f"MuJoCo: {error}".splitlines()[0], _last_tick(done, dt),
                           "mujoco_error")

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from gantry_twin.controllers import CONTROLLERS
+from gantry_twin.controllers.matching import DesignError
 from gantry_twin.twin import interrupt
 from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.twin.scenarios import MAX_DURATION_S
@@ -23,6 +24,7 @@ from gantry_twin.twin.series import SERIES_FORMATS
 from . import commands, frequency, studies
 from .cli_support import (
     EXIT_BAD_INPUT,
+    EXIT_FAULT,
     InputError,
     add_compensation_option,
     add_realism_options,
@@ -34,6 +36,7 @@ from .cli_support import (
     positive_int,
     series_path,
 )
+from .failures import FaultError, design_failure
 from .frequency import stroke_position
 
 __all__ = ["main"]
@@ -81,6 +84,14 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     add_realism_options(parser)
     add_compensation_option(parser)
     add_supervision_options(parser)
+    _add_tick_timeout(parser)
+
+
+def _add_tick_timeout(parser: argparse.ArgumentParser) -> None:
+    limit = interrupt.DEFAULT_TICK_TIMEOUT_S
+    parser.add_argument("--tick-timeout", type=positive_float, default=limit, metavar="S",
+                        help="longest wall time one controller tick (or reset) may take; "
+                             f"longer is the fault controller_timeout (default {limit:g} s)")
 
 
 def _add_rate(parser: argparse.ArgumentParser) -> None:
@@ -109,6 +120,9 @@ def _add_frf_switch(parser: argparse.ArgumentParser) -> None:
 def _add_sweep(sub: Any) -> None:
     sweep = _command(sub, "sweep", "run studies (TOML) on Dask: distributions, not single runs",
                      studies.cmd_sweep, machine=False)
+    sweep.epilog = (f"exit code {studies.EXIT_NOT_FINISHED}: the study stopped before its end "
+                    "(the scheduler or every worker lost, or an output could not be written); "
+                    "the cases done are kept and the same command finishes the rest")
     sweep.add_argument("studies", nargs="+", metavar="STUDY.toml",
                        help="study files (several: each into OUT/NAME)")
     sweep.add_argument("--out", required=True, metavar="DIR",
@@ -117,9 +131,11 @@ def _add_sweep(sub: Any) -> None:
     where.add_argument("--workers", type=positive_int, metavar="N",
                        help="local worker processes, one thread each (default: the cores)")
     where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="an existing Dask scheduler, tcp://HOST:PORT")
+                       help="an existing Dask scheduler, tcp://HOST:PORT (refused, exit 2, "
+                            "when it does not answer or has no worker)")
     sweep.add_argument("--dashboard", action="store_true",
-                       help="serve the local cluster's Dask dashboard on :8787")
+                       help="serve the local cluster's Dask dashboard on 127.0.0.1:8787 "
+                            "(this machine only)")
 
 
 def _add_frf(sub: Any) -> None:
@@ -139,6 +155,7 @@ def _add_frf(sub: Any) -> None:
     add_realism_options(frf)
     add_compensation_option(frf)
     _add_rate(frf)
+    _add_tick_timeout(frf)
 
 
 def _parser() -> _Parser:
@@ -179,6 +196,7 @@ def _parser() -> _Parser:
     add_realism_options(paper)
     add_compensation_option(paper)
     _add_frf_switch(paper)
+    _add_tick_timeout(paper)
     _add_frf(sub)
     _add_sweep(sub)
     _add_rate(_command(sub, "gains", "every controller's gains and their design rule",
@@ -187,6 +205,7 @@ def _parser() -> _Parser:
     identify = _command(sub, "identify", "the paper's identification campaign on the twin",
                         commands.cmd_identify, json_help="write true against identified")
     add_realism_options(identify)
+    _add_tick_timeout(identify)
     identify.add_argument("--save-params", metavar="OUT.toml",
                           help="write the identified parameter set")
     identify.add_argument("--save-compensation", metavar="OUT.toml",
@@ -230,23 +249,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     # them once, as its fault.
     logging.getLogger("absl").setLevel(logging.ERROR)
     interrupt.reset()
+    with interrupt.installed():  # before parsing: it imports users' controllers
+        code, stopped = _run_command(argv)
+        signum = interrupt.received()
+    if signum is not None:
+        how = (f"stopped {interrupt.GRACE_S:g} s later in code that checks no signal; "
+               "what was written before is kept") if stopped else \
+            "every axis stopped, the data so far written"
+        print(f"gantry-twin: interrupted by {interrupt.signal_name(signum)}: {how}",
+              file=sys.stderr)
+        return interrupt.EXIT_CODES[signum]
+    return code
+
+
+def _run_command(argv: Sequence[str] | None) -> tuple[int, bool]:
+    """(exit code, whether the signal deadline had to stop the command)."""
+    args = None
     try:
         args = _parser().parse_args(argv)
-        with interrupt.installed():
-            code = int(args.func(args))
-        signum = interrupt.received()
-        if signum is not None:
-            print(f"gantry-twin: interrupted by {interrupt.signal_name(signum)}: every axis "
-                  "stopped, the data so far written", file=sys.stderr)
-            return interrupt.EXIT_CODES[signum]
-        return code
+        limit = getattr(args, "tick_timeout", interrupt.DEFAULT_TICK_TIMEOUT_S)
+        with interrupt.tick_timeout(limit):
+            return int(args.func(args)), False
+    except interrupt.Stopped:
+        return 0, True
+    except FaultError as error:
+        print(f"gantry-twin: {error}", file=sys.stderr)
+        return EXIT_FAULT, False
     except ValueError as error:  # InputError, ParameterFileError, validation errors
-        print(f"gantry-twin: error: {error}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        if interrupt.received() is None:  # after a signal, the signal is the news
+            line = design_failure(args, error) if isinstance(error, DesignError) else error
+            print(f"gantry-twin: error: {line}", file=sys.stderr)
+        return EXIT_BAD_INPUT, False
     except BrokenPipeError:
         # The reader (head, less) left early: not a failure of the run.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+        return 0, False
 
 
 if __name__ == "__main__":

@@ -28,10 +28,12 @@ from .cli_support import (
     supervision_options,
     sysid_rows,
     write_json,
+    write_output,
     write_partial_campaign,
     write_rrd,
     write_series_files,
 )
+from .failures import identification_faults
 from .frequency import measured_crossovers, print_crossovers
 from .progress import experiments_with_progress, identify_with_progress
 
@@ -123,6 +125,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
     params, model = machine_params(args.params), believed_params(args)
     machine = realism_options(args)
     runs = experiments_with_progress(params, model)
+    if interrupt.received() is not None:
+        return _paper_interrupted(args, runs)
     rows = claims_table(runs)
     tables.print_claims(rows)
     payload: dict[str, Any] = {"claims": rows}
@@ -134,6 +138,8 @@ def cmd_paper(args: argparse.Namespace) -> int:
                          "friction ripple to compensate")
     if machine["realism"].active:
         real = experiments_with_progress(params, model, **machine)
+        if interrupt.received() is not None:
+            return _paper_interrupted(args, runs)
         payload["claims_realism"] = claims_table(real)
         payload["realism"], payload["seed"] = machine["realism"].as_dict(), machine["seed"]
         print(f"\nunder realism ({', '.join(machine['realism'].active)}):")
@@ -155,6 +161,16 @@ def cmd_paper(args: argparse.Namespace) -> int:
     if args.json is not None:
         write_json(args.json, payload)
     return report_faults(faulted)
+
+
+def _paper_interrupted(args: argparse.Namespace, runs: Any) -> int:
+    """paper stopped by a signal: --json gets the runs of the exact twin finished before it
+    (the claims need them all)."""
+    from .paper import finished_runs
+
+    if args.json is not None:
+        write_json(args.json, finished_runs(runs))
+    return 0
 
 
 def cmd_gains(args: argparse.Namespace) -> int:
@@ -197,7 +213,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
     machine = realism_options(args)
     maps = None
     if args.save_compensation is not None or machine["realism"].active:
-        maps, document = _identify_maps(args, params, machine)
+        with identification_faults():
+            maps, document = _identify_maps(args, params, machine)
     try:
         campaign = identify_with_progress(params, **machine,
                                           compensation=maps)
@@ -214,10 +231,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
         write_json(args.json, result)
     write_rrd(args, [], campaign=campaign, identified=result)
     if args.save_params is not None:
-        try:
-            save_parameters(campaign.identified, args.save_params)
-        except OSError as error:
-            raise InputError(f"cannot write {args.save_params}: {error.strerror}") from None
+        write_output(args.save_params,
+                     lambda path: save_parameters(campaign.identified, path))
         print(f"wrote {args.save_params}")
     return 0
 
@@ -238,9 +253,9 @@ def _identify_maps(args: argparse.Namespace, params: Any, machine: dict[str, Any
         Bench(twin, params.L_b, params.L_h, drive=machine["realism"].drive))
     tables.print_maps(document)
     if args.save_compensation is not None:
-        save_compensation(compensation, args.save_compensation,
-                          "identified by gantry-twin identify: traverses at 40 mm/s, moves at "
-                          "0.25-16 mm/s, the drives' settings")
+        write_output(args.save_compensation, lambda path: save_compensation(
+            compensation, path, "identified by gantry-twin identify: traverses at 40 mm/s, "
+            "moves at 0.25-16 mm/s, the drives' settings"))
         print(f"wrote {args.save_compensation}")
     print()
     return compensation, document
@@ -268,48 +283,49 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from gantry_twin.identification import comparison
     from gantry_twin.identification.validation import validate_model
+    from gantry_twin.twin.outputs import moved_into
 
+    from .frequency import bode_figure
     from .paper import claims_table
     from .report import write_report
 
+    check_outputs(args)
     params = machine_params(args.params)
     runs = experiments_with_progress(params)
     campaign = identify_with_progress(params)
     identified = comparison(campaign, params)
     validation = validate_model(params, campaign.identified)
+    bode = _bode_for_report(params)
+    out = pathlib.Path(args.out)
     try:
-        _bode_for_report(pathlib.Path(args.out), params)
-        files = write_report(pathlib.Path(args.out), runs, claims_table(runs), validation,
-                             identified)
+        with moved_into(out) as staging:  # each file whole, or the old one kept
+            bode_figure(staging / "fig_frf_loops.png", *bode)
+            files = write_report(staging, runs, claims_table(runs), validation, identified)
     except OSError as error:
-        raise InputError(f"cannot write {args.out}: {error.strerror}") from None
+        raise InputError(f"cannot write {args.out}: {error.strerror or error}") from None
     for path in files:
-        print(f"wrote {path}")
+        print(f"wrote {out / path.name}")
     return 0
 
 
-def _bode_for_report(out: pathlib.Path, params: Any) -> None:
-    """fig_frf_loops.png: plant and loops of the baseline and both decoupled tunings."""
+def _bode_for_report(params: Any) -> tuple[list[Any], Any]:
+    """fig_frf_loops.png's data: plant and loops of the baseline and both decoupled tunings."""
     from gantry_twin.twin.loops import analytic_plant
     from gantry_twin.twin.session import measure_loops
 
-    from .frequency import bode_figure
-
-    out.mkdir(parents=True, exist_ok=True)
     results = [measure_loops(name, params=params)
                for name in ("independent", "decoupled", "decoupled-unmatched")]
     analytic = analytic_plant(params, 0.0, results[0].data.frequency_hz,
                               1.0 / DEFAULT_CONTROL_RATE_HZ)
-    bode_figure(out / "fig_frf_loops.png", results, analytic)
+    return results, analytic
 
 
 def cmd_model(args: argparse.Namespace) -> int:
     from gantry_twin.twin.build import write_xml
 
-    try:
-        write_xml(machine_params(args.params), args.xml)
-    except OSError as error:
-        raise InputError(f"cannot write {args.xml}: {error.strerror}") from None
+    check_outputs(args)
+    params = machine_params(args.params)
+    write_output(args.xml, lambda path: write_xml(params, path))
     print(f"wrote {args.xml}; view it with: python -m mujoco.viewer --mjcf {args.xml}")
     return 0
 
@@ -317,6 +333,7 @@ def cmd_model(args: argparse.Namespace) -> int:
 def cmd_verify(args: argparse.Namespace) -> int:
     from gantry_twin.twin.fidelity import fidelity_report
 
+    check_outputs(args)
     result = fidelity_report(machine_params(args.params))
     tables.print_fidelity(result)
     if args.json is not None:
@@ -327,6 +344,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from .bench import run_bench
 
+    check_outputs(args)
     if args.study:
         from .study_bench import run_study_bench
 
