@@ -5,8 +5,11 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+import numpy as np
+
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller, make_controller
 from gantry_twin.controllers.compensation import Compensated, Compensation
+from gantry_twin.controllers.feedforward import Feedforward, FeedforwardFile
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
@@ -18,7 +21,8 @@ from .runner import DEFAULT_CONTROL_RATE_HZ, Fault, Recording, simulate
 from .scenarios import MAX_DURATION_S, Scenario
 from .supervision import DEFAULT_LIMITS, Limits, saturated_time
 
-__all__ = ["FrfResult", "FrfRunError", "RunResult", "measure_loops", "run_scenario"]
+__all__ = ["FrfResult", "FrfRunError", "RunResult", "measure_loops", "run_scenario",
+           "scenario_table"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,7 +68,8 @@ def run_scenario(scenario: Scenario, controller: str | Controller = "independent
                  seed: int | None = None, limits: Limits | None = DEFAULT_LIMITS,
                  injection: Injection | None = None,
                  max_duration: float = MAX_DURATION_S,
-                 compensation: Compensation | None = None) -> RunResult:
+                 compensation: Compensation | None = None,
+                 feedforward: FeedforwardFile | np.ndarray | None = None) -> RunResult:
     """Runs ``scenario`` on the twin built from ``params``, supervised.
 
     Args:
@@ -81,6 +86,9 @@ def run_scenario(scenario: Scenario, controller: str | Controller = "independent
       limits: supervision limits (None: unsupervised). injection: a fault to inject.
       max_duration: longest scenario run, s; refused before anything is allocated.
       compensation: detent and friction maps fed forward to the controller.
+      feedforward: (F1, F2, Fy) per tick added to the controller's forces, N: samples
+        (ticks, 3) or a file ``learn --save`` wrote (refused for another scenario,
+        rate or duration).
     """
     bound = scenario.duration_bound()
     if not bound <= max_duration:
@@ -94,6 +102,9 @@ def run_scenario(scenario: Scenario, controller: str | Controller = "independent
         controller = Compensated(controller, compensation, model_params or params,
                                  1.0 / control_rate_hz)
     reference = scenario.reference(control_rate_hz)
+    if feedforward is not None:
+        controller = _with_feedforward(controller, feedforward, scenario, len(reference.time),
+                                       control_rate_hz)
     if injection is not None and injection.time > reference.time[-1]:
         raise ValueError(f"--inject {injection.name}@{injection.time:g}: after the scenario's "
                          f"end at {reference.time[-1]:.4g} s")
@@ -106,6 +117,21 @@ def run_scenario(scenario: Scenario, controller: str | Controller = "independent
         metrics.update(circle_metrics(recording, scenario.center, scenario.radius,
                                       twin.rail_spacing))
     return RunResult(scenario, controller, params, recording, metrics, realism)
+
+
+def scenario_table(scenario: Scenario) -> dict[str, Any]:
+    """Every field of ``scenario``'s definition and its kind (what a file records)."""
+    return {"kind": scenario.kind, **dataclasses.asdict(scenario)}
+
+
+def _with_feedforward(controller: Controller, feedforward: FeedforwardFile | np.ndarray,
+                      scenario: Scenario, ticks: int, rate_hz: float) -> Controller:
+    if isinstance(feedforward, FeedforwardFile):
+        feedforward.check_matches(scenario_table(scenario), ticks, rate_hz)
+        return Feedforward(controller, feedforward.samples, feedforward.describe())
+    if feedforward.shape != (ticks, 3):
+        raise ValueError(f"feedforward samples {feedforward.shape}, the run needs ({ticks}, 3)")
+    return Feedforward(controller, feedforward, "learned feedforward")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,27 +151,33 @@ def measure_loops(controller: str | Controller = "independent", *,
                   bandwidth: Bandwidth = DEFAULT_BANDWIDTH, realism: Realism = EXACT,
                   seed: int | None = None,
                   excitation: Excitation = DEFAULT_EXCITATION,
-                  compensation: Compensation | None = None) -> FrfResult:
+                  compensation: Compensation | None = None,
+                  analysed: bool = True) -> FrfResult:
     """Measures plant and loops of ``controller`` on the twin with the payload at ``y`` (m).
 
     Arguments as :func:`run_scenario`'s; the design crossovers are those the
     controller's feedback predicts on the linear model of what it believes.
+    ``analysed`` False leaves the analysis (margins, crossovers) out: None.
     """
-    from gantry_twin.controllers.matching import crossovers  # python-control, slycot
-
-    from .loops import analyse
-
     twin = GantryTwin(params, realism=realism, seed=seed)
     dt = 1.0 / control_rate_hz
     believed = model_params or params
     if isinstance(controller, str):
         controller = make_controller(controller, believed, dt, twin.force_limits, bandwidth)
-    design = crossovers(controller, believed, dt, y)
+    design = None
+    if analysed:
+        from gantry_twin.controllers.matching import crossovers  # python-control, slycot
+
+        design = crossovers(controller, believed, dt, y)
     if compensation is not None:
         controller = Compensated(controller, compensation, believed, dt)
     data = measure_frf(twin, controller, y, excitation, control_rate_hz)
     if data.fault is not None:
         raise FrfRunError(data.fault)
+    if not analysed:
+        return FrfResult(data, None, controller, params)
+    from .loops import analyse
+
     analysis = analyse(data, controller.name, params, dt, design, realism)
     return FrfResult(data, analysis, controller, params)
 
