@@ -39,7 +39,6 @@ Pure numpy/scipy: no MuJoCo, no twin import.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
 
 import numpy as np
 from scipy import signal

@@ -20,7 +20,7 @@ from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.twin.scenarios import MAX_DURATION_S
 from gantry_twin.twin.series import SERIES_FORMATS
 
-from . import commands, frequency, studies
+from . import commands, frequency, learn, studies
 from .cli_support import (
     EXIT_BAD_INPUT,
     InputError,
@@ -173,6 +173,11 @@ def _parser() -> _Parser:
                          help="file type of --series (default .csv)")
     _add_frf_switch(compare)
     compare.set_defaults(func=commands.cmd_compare)
+
+    # issue 22: learning control (twin/app/learn.py) and the replay of what it learned
+    learn.register(sub, _add_run_options, _CONTROLLER_HELP)
+    learn.add_feedforward_option(run)
+    learn.add_feedforward_option(compare)
 
     paper = _command(sub, "paper", "the paper's claims measured on the twin",
                      commands.cmd_paper, model=True, json_help="write the claims table as JSON")

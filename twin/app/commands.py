@@ -33,6 +33,7 @@ from .cli_support import (
     write_series_files,
 )
 from .frequency import measured_crossovers, print_crossovers
+from .learn import feedforward_option  # issue 22: --feedforward FILE
 from .progress import experiments_with_progress, identify_with_progress
 
 __all__ = [
@@ -66,7 +67,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     result = run_scenario(scenario, args.controller, params=machine_params(args.params),
                           model_params=believed_params(args), control_rate_hz=args.control_rate,
                           max_duration=args.max_duration, **realism_options(args),
-                          **supervision_options(args), **compensation_option(args))
+                          **supervision_options(args), **compensation_option(args),
+                          **feedforward_option(args))
     print(f"scenario {result.scenario.name}, controller {result.controller.name}")
     tables.print_gains(result.controller)
     tables.print_metrics(result.metrics)
@@ -87,7 +89,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                          model_params=believed_params(args), baseline=args.baseline,
                          control_rate_hz=args.control_rate, max_duration=args.max_duration,
                          **realism_options(args), **supervision_options(args),
-                         **compensation_option(args))
+                         **compensation_option(args), **feedforward_option(args))
     print(textwrap.fill(f"scenario {comparison.scenario.name}: "
                         f"{comparison.scenario.description}", width=98,
                         subsequent_indent="  "))
