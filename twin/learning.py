@@ -47,7 +47,7 @@ from .session import RunResult, measure_loops, run_scenario
 from .supervision import DEFAULT_LIMITS, Limits
 
 __all__ = ["LEARNING_EXCITATION", "ROW_METRICS", "Learning", "Trial", "error_2norm",
-           "frf_position", "learn", "learning_row", "trial_seed"]
+           "frf_position", "learn", "learning_row", "session_row", "trial_seed"]
 
 LEARNING_EXCITATION = QUICK_EXCITATION
 """2-500 Hz at 2 Hz, two measured periods per channel: 4.5 s simulated before trial 0."""
@@ -206,10 +206,16 @@ def learning_row(scenario: str, controller: str, structure: str, trials: int = 1
     session = learn(get_scenario(scenario), controller, structure, trials, params=params,
                     model_params=model_params, realism=realism, seed=seed,
                     compensation=compensation, **options)
+    return session_row(session)
+
+
+def session_row(session: Learning) -> dict[str, Any]:
+    """The flat row of :func:`learning_row` for a session already run."""
     first, last = session.trials[0], session.last
     fault = last.run.recording.fault
-    row: dict[str, Any] = {"scenario": session.scenario.name, "controller": controller,
-                           "ilc": structure, "seed": session.seed, "trials": last.trial,
+    row: dict[str, Any] = {"scenario": session.scenario.name, "controller": session.controller,
+                           "ilc": session.design.structure, "seed": session.seed,
+                           "trials": last.trial,
                            "status": "ok" if fault is None else f"fault:{fault.name}",
                            "convergent": session.design.convergent}
     row.update({f"convergence.{name}": value
