@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -170,7 +171,8 @@ def test_per_axis_learning_removes_what_repeats(learned: dict[str, object]) -> N
     for key in ("peak_tracking_error_m", "peak_sync_error_m"):
         assert last[key] <= 0.10 * first[key], key
     norms = [t["error_2norm_m"] for t in trials]
-    assert all(after <= 1.05 * before for before, after in zip(norms[3:], norms[4:]))
+    # From trial 3 on, each against the one before it.
+    assert all(after <= 1.05 * before for before, after in itertools.pairwise(norms[2:]))
     assert len({t["noise_seed"] for t in trials}) == len(trials)
 
 
@@ -215,3 +217,18 @@ def test_a_file_that_is_not_a_feedforward_is_one_line(tmp_path: object) -> None:
     bad.write_text("not a zip")
     with pytest.raises(FeedforwardFileError, match="not a feedforward file"):
         load_feedforward(bad)
+
+
+@pytest.mark.parametrize(("extra", "needle"), [
+    (["--gain", "2"], "--gain"),
+    (["--save", "ff.toml"], "--save"),
+    (["--save", "same.json", "--json", "same.json"], "the same file"),
+    (["--inject", "x1-drive-loss@0.1"], "--inject"),
+    (["--ilc", "diagonal"], "--ilc"),
+])
+def test_learn_refuses_bad_options_in_one_line(extra: list[str], needle: str,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["learn", "p2p-sync", "--ilc", "per-axis", *extra]
+    assert main(argv) == 2
+    error = capsys.readouterr().err.strip()
+    assert needle in error and error.count("\n") == 0, error
