@@ -102,15 +102,25 @@ def summary(path: pathlib.Path) -> None:
         groups.setdefault((row["realism"], row["scenario"], row["controller"], row["ilc"]),
                           []).append(row)
     keys = ("peak_tracking_error_m", "peak_sync_error_m", "max_radius_error_m")
+    print("| machine | scenario | controller | ILC | seeds | max convergence figure | "
+          "peak tracking (µm), trial 0 -> 10 | peak sync (µm) | ballbar max radius (µm) | "
+          "error 2-norm, trial 10 / trial 0 |")
+    print("| --- | --- | --- | --- | ---: | ---: | --- | --- | --- | ---: |")
     for group, members in sorted(groups.items()):
         cells = []
         for key in keys:
-            if f"trial0.{key}" in members[0]:
-                first = statistics.median(m[f"trial0.{key}"] for m in members) * 1e6
-                last = statistics.median(m[f"last.{key}"] for m in members) * 1e6
-                cells.append(f"{key.removesuffix('_m')} {first:.3g} -> {last:.3g} um")
-        figure = max(members[0][k] for k in members[0] if k.startswith("convergence."))
-        print(" ".join(group), f"n={len(members)}", f"conv {figure:.2f}", "; ".join(cells))
+            if f"trial0.{key}" not in members[0]:
+                cells.append("")
+                continue
+            first = statistics.median(m[f"trial0.{key}"] for m in members) * 1e6
+            last = statistics.median(m[f"last.{key}"] for m in members) * 1e6
+            cells.append(f"{first:.3g} -> {last:.3g}")
+        figure = statistics.median(max(m[k] for k in m if k.startswith("convergence."))
+                                   for m in members)
+        norm = statistics.median(m[f"error_2norm_m.{TRIALS}"] / m["error_2norm_m.0"]
+                                 for m in members)
+        print(f"| {' | '.join(group)} | {len(members)} | {figure:.2f} | {' | '.join(cells)} "
+              f"| {norm:.3f} |")
 
 
 def main() -> None:
