@@ -30,17 +30,23 @@ from gantry_twin.twin.supervision import DEFAULT_LIMITS
 _SEED = 7
 
 
-def _runs() -> Iterator[tuple[str, Recording]]:
+def _runs(only: str = "") -> Iterator[tuple[str, Recording]]:
     paper = parse_realism("paper")
     for scenario in SCENARIOS.values():
-        for controller in CONTROLLERS:
-            result = run_scenario(scenario, controller)
-            yield f"{scenario.name}/{controller}/exact", result.recording
+        names = [(f"{scenario.name}/{controller}/exact", controller, "exact")
+                 for controller in CONTROLLERS]
         for controller in ("independent", "decoupled"):
-            result = run_scenario(scenario, controller, realism=paper, seed=_SEED)
-            yield f"{scenario.name}/{controller}/paper", result.recording
-            yield (f"{scenario.name}/{controller}/soft",
-                   _soft(scenario.name, controller, EXACT))
+            names += [(f"{scenario.name}/{controller}/{kind}", controller, kind)
+                      for kind in ("paper", "soft")]
+        for name, controller, kind in names:
+            if only not in name:
+                continue
+            if kind == "soft":
+                yield name, _soft(scenario.name, controller, EXACT)
+            else:
+                realism, seed = (paper, _SEED) if kind == "paper" else (EXACT, None)
+                yield name, run_scenario(scenario, controller, realism=realism,
+                                         seed=seed).recording
 
 
 def _soft(scenario: str, controller: str, realism: Realism) -> Recording:
@@ -69,10 +75,10 @@ def save(path: str) -> int:
     return 0
 
 
-def check(path: str, tolerance: float) -> int:
+def check(path: str, tolerance: float, only: str = "") -> int:
     before = np.load(path)
     worst, failed = 0.0, []
-    for name, recording in _runs():
+    for name, recording in _runs(only):
         now = _arrays(recording)
         old = {key: before[f"{name}:{key}"] for key in now}
         if old["position"].shape != now["position"].shape or old["fault"] != now["fault"]:
@@ -97,8 +103,11 @@ def main() -> int:
     parser.add_argument("action", choices=("save", "check"))
     parser.add_argument("path")
     parser.add_argument("--tolerance", type=float, default=1e-9, help="m (default 1 nm)")
+    parser.add_argument("--only", default="", help="runs whose name contains this")
     args = parser.parse_args()
-    return save(args.path) if args.action == "save" else check(args.path, args.tolerance)
+    if args.action == "save":
+        return save(args.path)
+    return check(args.path, args.tolerance, args.only)
 
 
 if __name__ == "__main__":

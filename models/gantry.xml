@@ -20,10 +20,18 @@
 
   <!-- RK4 integrates piecewise-constant (zero-order-hold) forces exactly to
        O(dt^5); semi-implicit Euler would shift positions by v*dt/2, i.e.
-       100 um at 2 m/s with dt = 0.1 ms. -->
+       100 um at 2 m/s with dt = 0.1 ms.
+       island="disable": the gantry is one kinematic tree closed on itself, a single
+       constraint island, so building islands buys nothing and costs about 3 us of a
+       25 us step; every result is bit-identical without it.
+       Kept on, measured: warm start (off saves 1 us a step and moves positions by
+       1e-16 m, but with quantised encoders such a change flips a count now and then
+       and a realism run departs by up to 0.1 um; MuJoCo's soft frictionloss needs it
+       to hold stiction). The same holds for closing the loop by a connect and a yaw
+       joint equality instead of the weld (4 rows against 6, 1.5 us a step). -->
   <option timestep="1e-4" integrator="RK4" solver="Newton" iterations="50"
           tolerance="1e-12" ls_iterations="20">
-    <flag contact="disable" autoreset="disable" diagexact="enable"/>
+    <flag contact="disable" autoreset="disable" diagexact="enable" island="disable"/>
   </option>
 
   <default>

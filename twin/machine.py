@@ -22,6 +22,7 @@ from gantry_twin.models.realism import EXACT, Realism
 from .build import ACTUATORS, build_model
 from .friction import FRICTION_MODES, IdealCoulomb
 from .lugre import LuGreFriction
+from .native import install_zero_timer
 
 __all__ = ["ACTUATORS", "ENCODERS", "FRICTION_MODES", "GantryTwin", "resolve_seed"]
 
@@ -58,6 +59,7 @@ class GantryTwin:
         if friction not in FRICTION_MODES:
             raise ValueError(f"friction must be one of {', '.join(FRICTION_MODES)}, "
                              f"got {friction!r}")
+        install_zero_timer()  # MuJoCo's profiler timers cost and tell the twin nothing
         self.params = params
         self.realism = realism
         self.seed = resolve_seed(realism, seed)
