@@ -146,12 +146,35 @@ class IdealCoulomb:
         if len(self._free) == 3:
             mujoco.mj_step(model, data)
             return
-        start, span = data.time, self._dt
         saved, qvel = self._saved, data.qvel
-        for _ in range(_MAX_EVENTS):
-            mujoco.mj_getState(model, data, saved, _STATE)
-            _advance(model, data, span, self._dt)
-            self.replaying = True
+        mujoco.mj_getState(model, data, saved, _STATE)
+        mujoco.mj_step(model, data)
+        # The hot path, once per step: no event (no sign change, no holding force
+        # beyond c_c) leaves the step as MuJoCo took it, time included.
+        for _, dof, s in self._sliding:
+            if qvel[dof] * s < 0.0:
+                break
+        else:
+            if self._factor is None:
+                force = data.efc_force
+                for _, row, limit in self._checks:
+                    if not -limit <= force[row] <= limit:
+                        break
+                else:
+                    return
+            elif not self._released():
+                return
+        self._events(float(saved[0]))
+
+    def _events(self, start: float) -> None:
+        """Resolves the events of the step just taken from ``start`` (saved, s)."""
+        model, data, dt = self._model, self._data, self._dt
+        saved, qvel, span = self._saved, data.qvel, dt
+        self.replaying = True
+        for attempt in range(_MAX_EVENTS):
+            if attempt:
+                mujoco.mj_getState(model, data, saved, _STATE)
+                _advance(model, data, span, dt)
             crossed = [i for i, dof, s in self._sliding if qvel[dof] * s < 0.0]
             if crossed:
                 tau = self._to_reversal(crossed, span)
@@ -162,9 +185,9 @@ class IdealCoulomb:
                 tau = self._to_breakaway(released, span)
             self.events += 1
             span -= tau
-            if span <= _MIN_SPAN * self._dt:
+            if span <= _MIN_SPAN * dt:
                 break
-        data.time = start + self._dt  # the grid of ticks stays exact
+        data.time = start + dt  # the grid of ticks stays exact
         self.replaying = False
 
     def _released(self) -> list[tuple[int, float]]:
