@@ -160,3 +160,25 @@ def test_reference_must_match_the_control_rate() -> None:
     twin = GantryTwin()
     with pytest.raises(ValueError, match="not sampled at the control rate"):
         simulate(twin, _pid(twin), _reference(5_000.0), control_rate_hz=10_000.0)
+
+
+def test_the_hook_is_armed_once_per_tick_without_stage_forces() -> None:
+    """RK4 runs four stages a step: the control hook is in MuJoCo at the first only."""
+    twin = GantryTwin()
+    reference = _reference(5_000.0)
+    stages = []
+
+    def passive(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        # mj_passive runs before the control callback at every stage.
+        stages.append(mujoco.get_mjcb_control() is not None)
+
+    mujoco.set_mjcb_passive(passive)
+    try:
+        recording = simulate(twin, _pid(twin, rate_hz=5_000.0), reference,
+                             control_rate_hz=5_000.0)
+    finally:
+        mujoco.set_mjcb_passive(None)
+    assert recording.fault is None and twin.friction is not None
+    assert sum(stages) == recording.ticks
+    assert len(stages) >= 4 * 2 * recording.ticks  # two RK4 steps a tick
+    assert not control_callback_installed()

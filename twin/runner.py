@@ -7,6 +7,14 @@ over [t_k, t_k+1). Row k of a :class:`Recording` holds exactly these.
 
 ``mujoco.set_mjcb_control`` is one hook per process, so one simulation runs
 at a time per process; the hook is always removed, also on exceptions.
+
+MuJoCo calls the hook at every integrator stage (four times a step with RK4)
+and the friction law's replays call it again. Unless a phenomenon acts at
+every stage (realism's detent and friction forces, an injected force), the
+hook is armed once per tick: the runner installs it before the tick's first
+step, it runs the tick at that step's first stage and takes itself out, and
+the other stages of the tick pay nothing (each entry into a Python hook costs
+about 1.3 us).
 """
 
 from __future__ import annotations
@@ -27,7 +35,9 @@ from gantry_twin.controllers.user import ControllerOutputError
 
 from . import interrupt
 from .build import ACTUATORS
+from .friction import IdealCoulomb
 from .injection import Injection
+from .lugre import LuGreFriction
 from .machine import GantryTwin
 from .plant import JOINTS, AxisForces, Encoders, ForceLoop
 from .supervision import AXES, Fault, Limits, Supervisor, Trip
@@ -108,9 +118,13 @@ class Recording:
         return self.reference.position[: self.ticks] - self.position
 
 
+_RUNNING = [False]
+"""True while :func:`simulate` runs (its hook is out of MuJoCo between two ticks)."""
+
+
 def control_callback_installed() -> bool:
-    """True while some control callback is installed in this process."""
-    return mujoco.get_mjcb_control() is not None
+    """True while some control callback is installed in this process (or a run is on)."""
+    return _RUNNING[0] or mujoco.get_mjcb_control() is not None
 
 
 def _refuse_if_busy() -> None:
@@ -122,10 +136,12 @@ def _refuse_if_busy() -> None:
 def _installed(callback: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> Iterator[None]:
     _refuse_if_busy()
     mujoco.set_mjcb_control(callback)
+    _RUNNING[0] = True
     try:
         yield
     finally:
         mujoco.set_mjcb_control(None)
+        _RUNNING[0] = False
 
 
 def _substeps(model: mujoco.MjModel, rate_hz: float) -> int:
@@ -173,7 +189,7 @@ _AXIS_OF = dict(zip(JOINTS + ACTUATORS, AXES * 2, strict=True))
 
 
 def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
-                   buffers: dict[str, np.ndarray], done: list[int]
+                   buffers: dict[str, list[Any]], done: list[int]
                    ) -> Callable[[mujoco.MjModel, mujoco.MjData], None]:
     """The per-step hook: cheap on non-tick calls, no array allocation on ticks."""
     data = twin.data
@@ -181,38 +197,27 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
     ctrl, qpos, warnings = data.ctrl, data.qpos, data.warning.number
     yaw_index = int(twin.model.joint("flex1").qposadr[0])
     base_index = _base_index(twin)
+    # Flat Python lists: a slice assignment costs a third of a numpy row write.
     meas_buf, force_buf = buffers["meas"], buffers["force"]
     yaw_buf, base_buf = buffers["yaw"], buffers["base"]
     rows, update, read, corrupt = loop.rows, loop.update, loop.read, loop.corrupt
-    check, delay, stage = loop.check, loop.delay, loop.stage
+    check, delay = loop.check, loop.delay
     period = _CALLS_PER_STEP.get(int(twin.model.opt.integrator), 1) * substeps
-    countdown = 1
-    friction = twin.friction
     make_meas = Meas._make
     signals = interrupt.RECEIVED  # read every tick: empty until SIGINT or SIGTERM
 
-    def callback(model: mujoco.MjModel, d: mujoco.MjData) -> None:
-        nonlocal countdown
-        if stage is not None:
-            stage()
-        if friction is not None and friction.replaying:
-            return  # a friction event re-integrates a step: its tick is done
-        countdown -= 1
-        if countdown:
-            return
-        countdown = period
+    def tick() -> None:
         k = done[0]
-        if read is None:
-            meas = make_meas(encoders.tolist())
-            meas_buf[k] = encoders
-        else:
-            meas = make_meas(read(k, encoders.tolist()))
-            meas_buf[k] = meas
+        values = encoders.tolist()
+        if read is not None:
+            values = read(k, values)
+        meas_buf[6 * k:6 * k + 6] = values
+        meas = make_meas(values)
         row = rows[k]
         force = update(row, meas)
         if corrupt is not None:
             force = corrupt(k * dt, force)
-        force_buf[k] = force
+        force_buf[3 * k], force_buf[3 * k + 1], force_buf[3 * k + 2] = force  # 3 or raise
         yaw_buf[k] = qpos[yaw_index]
         if base_index is not None:
             base_buf[k] = qpos[base_index]
@@ -230,7 +235,58 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
             raise
         ctrl[:] = force if delay is None else delay(force)
 
-    return callback
+    return _countdown(tick, period, loop.stage, twin.friction)
+
+
+def _countdown(tick: Callable[[], None], period: int, stage: Callable[[], None] | None,
+               friction: IdealCoulomb | LuGreFriction | None
+               ) -> Callable[[mujoco.MjModel, mujoco.MjData], None]:
+    """The hook: ``tick`` once every ``period`` calls, ``stage`` at every integrator stage.
+
+    Without stage forces the hook is armed per tick (see the module): it ticks
+    on its one call and takes itself out until :func:`_step_ticks` arms it again.
+    """
+    if stage is None:
+        unset = mujoco.set_mjcb_control
+
+        def armed(model: mujoco.MjModel, d: mujoco.MjData) -> None:
+            tick()
+            unset(None)
+        return armed
+
+    countdown = 1
+
+    def staged(model: mujoco.MjModel, d: mujoco.MjData) -> None:
+        nonlocal countdown
+        stage()
+        if friction is not None and friction.replaying:
+            return  # a friction event re-integrates a step: its tick is done
+        countdown -= 1
+        if not countdown:
+            countdown = period
+            tick()
+    return staged
+
+
+def _step_ticks(twin: GantryTwin, hook: Callable[[mujoco.MjModel, mujoco.MjData], None],
+                armed: bool, substeps: int, ticks: int) -> None:
+    """Advances ``ticks`` control periods of ``substeps`` physics steps, arming ``hook``
+    before each period when it is armed per tick."""
+    if not armed:
+        twin.step(ticks * substeps)
+        return
+    arm = mujoco.set_mjcb_control
+    if twin.friction is None:
+        model, data, step = twin.model, twin.data, mujoco.mj_step
+        for _ in range(ticks):
+            arm(hook)
+            step(model, data, nstep=substeps)
+        return
+    friction_step = twin.friction.step
+    for _ in range(ticks):
+        arm(hook)
+        for _ in range(substeps):
+            friction_step()
 
 
 def _base_index(twin: GantryTwin) -> int | None:
@@ -291,8 +347,8 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     if not np.allclose(np.diff(reference.time[:2]), dt):
         raise ValueError("reference is not sampled at the control rate")
     n = len(reference.time)
-    buffers = {"meas": np.zeros((n, 6)), "force": np.zeros((n, 3)), "yaw": np.zeros(n),
-               "base": np.zeros(n)}
+    buffers: dict[str, list[Any]] = {"meas": [0.0] * (6 * n), "force": [0.0] * (3 * n),
+                                     "yaw": [0.0] * n, "base": [0.0] * n}
     done = [0]
     loop, forces = _loop(twin, controller, reference, dt, limits, injection)
     if forces is not None:
@@ -300,13 +356,14 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     twin.reset(*reference.position[0])
     controller.reset()
     callback = _make_callback(twin, loop, substeps, dt, buffers, done)
+    armed = loop.stage is None
     fault = None
     data = twin.data
     with _installed(callback):
         try:
             while done[0] < n:
                 with twin.physics.check_invalid_state():
-                    twin.step(min(chunk_ticks, n - done[0]) * substeps)
+                    _step_ticks(twin, callback, armed, substeps, min(chunk_ticks, n - done[0]))
         except Trip as trip:
             fault = trip.fault
         except ControllerOutputError as error:
@@ -320,10 +377,12 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
         forces.reset()
         data.qfrc_applied[:] = 0.0
     k = done[0]
-    meas = buffers["meas"][:k]
+    meas = np.array(buffers["meas"][:6 * k], dtype=float).reshape(k, 6)
     return Recording(reference=reference, time=reference.time[:k], position=meas[:, :3],
-                     velocity=meas[:, 3:], force=buffers["force"][:k], yaw=buffers["yaw"][:k],
-                     fault=fault, base=buffers["base"][:k], seed=twin.seed)
+                     velocity=meas[:, 3:],
+                     force=np.array(buffers["force"][:3 * k], dtype=float).reshape(k, 3),
+                     yaw=np.array(buffers["yaw"][:k], dtype=float), fault=fault,
+                     base=np.array(buffers["base"][:k], dtype=float), seed=twin.seed)
 
 
 def _last_tick(done: list[int], dt: float) -> float:
