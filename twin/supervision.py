@@ -126,6 +126,7 @@ class Supervisor:
         self._saturation_ticks = _ticks(limits.saturation_time, dt)
         self._over = [0, 0, 0]
         self._saturated = [0, 0, 0]
+        self._desync, self._following = limits.desync, limits.following_error
 
     def _trip(self, k: int, name: str, axis: str | None, reason: str,
               value: float | None = None, limit: float | None = None) -> None:
@@ -134,17 +135,19 @@ class Supervisor:
     def check(self, k: int, ref: Sequence[float], meas: Sequence[float],
               force: Sequence[float]) -> None:
         """Tick ``k``: set-point row, encoder readings, commanded forces."""
-        self._finite(k, "nonfinite_setpoint", "set-point", ref)
-        self._finite(k, "nonfinite_measurement", "encoder reading", meas)
-        self._finite(k, "nonfinite_force", "force command", force)
+        # One test on the normal path: NaN and inf propagate through the sums.
+        if not math.isfinite(sum(ref) + sum(meas) + sum(force)):
+            self._finite(k, "nonfinite_setpoint", "set-point", ref)
+            self._finite(k, "nonfinite_measurement", "encoder reading", meas)
+            self._finite(k, "nonfinite_force", "force command", force)
         desync = meas[0] - meas[1]
-        if abs(desync) > self.limits.desync:
+        if abs(desync) > self._desync:
             self._trip(k, "desync_limit", "X1-X2",
                        f"desynchronisation X1 - X2 = {desync * 1e3:+.2f} mm beyond the "
                        f"+-{self.limits.desync * 1e3:g} mm limit", desync, self.limits.desync)
         for i in range(3):
             error = ref[i] - meas[i]
-            limit = self.limits.following_error[i]
+            limit = self._following[i]
             self._over[i] = self._over[i] + 1 if abs(error) > limit else 0
             if self._over[i] >= self._following_ticks:
                 self._trip(k, "following_error", AXES[i],
