@@ -87,6 +87,7 @@ class IdealCoulomb:
         self._owns_applied = owns_applied
         self._saved = np.zeros(mujoco.mj_stateSize(model, _STATE))
         self._qvel_at = 1 + model.nq  # qvel's offset in the saved state (after time, qpos)
+        self._qvel = data.qvel  # a view made once: MuJoCo never moves qvel
         self._first_row = _rows_before_sticks(model, self._eq[0])
         self._dt = float(model.opt.timestep)
         self.sign = [0, 0, 0]
@@ -146,7 +147,7 @@ class IdealCoulomb:
         if len(self._free) == 3:
             mujoco.mj_step(model, data)
             return
-        saved, qvel = self._saved, data.qvel
+        saved, qvel = self._saved, self._qvel
         mujoco.mj_getState(model, data, saved, _STATE)
         mujoco.mj_step(model, data)
         # The hot path, once per step: no event (no sign change, no holding force
