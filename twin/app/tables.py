@@ -222,21 +222,28 @@ def print_fidelity(report: dict[str, Any]) -> None:
 
 def print_bench(result: dict[str, Any]) -> None:
     """``gantry-twin bench``."""
-    print_table([
-        ("bare mj_step", f"{result['bare_step_us']:.2f} us/step"),
-        (f"closed loop ({result['controller']}) + recording",
-         f"{result['closed_loop_step_us']:.2f} us/step"),
-        ("ratio", f"{result['ratio']:.2f}x"),
-        ("same loop, MuJoCo's soft frictionloss (the previous twin)",
+    rows = [
+        ("bare mj_step of the twin's model", f"{result['bare_step_us']:.2f} us/step"),
+        ("exact friction law's step, no controller",
+         f"{result['friction_law_step_us']:.2f} us/step ({result['friction_law_ratio']:.2f}x)"),
+    ]
+    for name, loop in result["loops"].items():
+        rows.append((f"closed loop + recording, {name}",
+                     f"{loop['step_us']:.2f} us/step, {loop['ratio']:.2f}x, "
+                     f"{loop['realtime_factor']:.1f}x real time"))
+    rows += [
+        (f"{result['controller']}, MuJoCo's soft frictionloss (the previous twin)",
          f"{result['soft_friction_closed_loop_step_us']:.2f} us/step"),
-        ("ideal friction against soft", f"{result['ideal_friction_cost']:.2f}x (target <= 1.5x)"),
-        ("real-time factor", f"{result['realtime_factor']:.1f}x"),
-        ("steps per measurement", str(result["steps"])),
+        ("ideal friction against soft", f"{result['ideal_friction_cost']:.2f}x"),
+        ("native timer compiled, cold / cached",
+         f"{result['compile_cold_s']:.2f} s / {result['compile_cached_s']:.2f} s"),
+        ("steps per measurement", f"{result['steps']}, best of {result['repeats']}"),
         ("headless p2p-sync run", f"{result['headless_run_s'] * 1e3:.1f} ms"),
         ("+ writing its Rerun recording", f"{result['recording_s'] * 1e3:.1f} ms "
                                           f"({100 * result['recording_overhead']:.0f} %)"),
         ("integrator, timestep", f"{result['integrator']}, {result['timestep_s']:g} s"),
-    ])
+    ]
+    print_table(rows)
 
 
 def print_study_bench(result: dict[str, Any]) -> None:
