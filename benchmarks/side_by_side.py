@@ -1,9 +1,10 @@
 """Wall time of gantry-twin commands before and after a change, side by side, one machine.
 
-    python benchmarks/side_by_side.py --before COMMIT [--repeats N] [--only demo,identify,sweep]
+    python benchmarks/side_by_side.py --before COMMIT [--after COMMIT] [--repeats N]
+        [--only demo,identify,sweep]
 
-Extracts COMMIT's tree into a temporary folder and runs the same command with
-it (put first on the import path) and with the installed package, alternately,
+Extracts each commit's tree into a temporary folder and runs the same command
+with it (put first on the import path; ``--after`` defaults to HEAD), alternately,
 so a slow spell of a shared machine hits both alike; prints each best-of wall
 time and CPU time (of the command and every process it waited for: on a machine
 shared with other work the steadier of the two) and the ratios before/after.
@@ -28,6 +29,7 @@ _PACKAGES = ("twin", "models", "controllers", "identification")
 
 def _tree(commit: str, folder: pathlib.Path) -> pathlib.Path:
     """COMMIT's files under ``folder``, with an import path that finds them as gantry_twin."""
+    folder.mkdir()
     source = folder / "tree"
     source.mkdir()
     archive = subprocess.run(["git", "-C", str(_ROOT), "archive", commit], check=True,
@@ -51,11 +53,8 @@ def _commands(out: pathlib.Path) -> dict[str, list[str]]:
     }
 
 
-def _run(args: list[str], path: pathlib.Path | None, out: pathlib.Path
-         ) -> tuple[float, float]:
-    env = dict(os.environ)
-    if path is not None:
-        env["PYTHONPATH"] = str(path)
+def _run(args: list[str], path: pathlib.Path, out: pathlib.Path) -> tuple[float, float]:
+    env = {**os.environ, "PYTHONPATH": str(path)}
     if args[0] == "sweep":  # a fresh folder each time: a finished study would only resume
         subprocess.run(["rm", "-rf", str(out / "sweep")], check=True)
     cpu = _children_cpu()
@@ -76,12 +75,14 @@ def _children_cpu() -> float:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", required=True, help="the commit to compare against")
+    parser.add_argument("--after", default="HEAD", help="the commit to compare (HEAD)")
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--only", default="demo,identify,sweep")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as scratch:
         folder = pathlib.Path(scratch)
-        before = _tree(args.before, folder)
+        trees = {"before": _tree(args.before, folder / "before"),
+                 "after": _tree(args.after, folder / "after")}
         out = folder / "out"
         out.mkdir()
         commands = _commands(out)
@@ -89,7 +90,7 @@ def main() -> int:
             wall = {"before": float("inf"), "after": float("inf")}
             cpu = dict(wall)
             for _ in range(args.repeats):
-                for side, path in (("before", before), ("after", None)):
+                for side, path in trees.items():
                     seconds, used = _run(commands[name], path, out)
                     wall[side], cpu[side] = min(wall[side], seconds), min(cpu[side], used)
             print(f"{name:9} wall {wall['before']:7.1f} s -> {wall['after']:7.1f} s "
