@@ -12,9 +12,9 @@ from gantry_twin.twin.machine import GantryTwin
 
 def test_the_twin_runs_with_mujocos_timers_off() -> None:
     twin = GantryTwin()
-    assert mujoco.get_mjcb_time() is not None  # the native timer, installed by the twin
     twin.reset(0.0, 0.0, 0.0)
     twin.step(10)
+    assert mujoco.get_mjcb_time() is not None  # the native timer, installed at the first step
     step = int(mujoco.mjtTimer.mjTIMER_STEP)
     assert twin.data.timer[step].number > 0 and twin.data.timer[step].duration == 0.0
 

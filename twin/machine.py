@@ -59,7 +59,6 @@ class GantryTwin:
         if friction not in FRICTION_MODES:
             raise ValueError(f"friction must be one of {', '.join(FRICTION_MODES)}, "
                              f"got {friction!r}")
-        install_zero_timer()  # MuJoCo's profiler timers cost and tell the twin nothing
         self.params = params
         self.realism = realism
         self.seed = resolve_seed(realism, seed)
@@ -100,6 +99,9 @@ class GantryTwin:
 
     def step(self, nstep: int = 1) -> None:
         """Advances ``nstep`` physics steps with the forces in ``data.ctrl``, friction included."""
+        # MuJoCo's profiler timers cost and tell the twin nothing; installed at the first
+        # step, so a command refused before it runs never pays for importing numba.
+        install_zero_timer()
         if self.friction is None:
             mujoco.mj_step(self.model, self.data, nstep=nstep)
             return

@@ -39,6 +39,7 @@ from .friction import IdealCoulomb
 from .injection import Injection
 from .lugre import LuGreFriction
 from .machine import GantryTwin
+from .native import install_zero_timer
 from .plant import JOINTS, AxisForces, Encoders, ForceLoop
 from .supervision import AXES, Fault, Limits, Supervisor, Trip
 
@@ -342,6 +343,7 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
       injection: a fault to inject, or None.
     """
     _refuse_if_busy()  # before any mj_forward would call the foreign hook
+    install_zero_timer()  # see GantryTwin.step
     substeps = _substeps(twin.model, control_rate_hz)
     dt = 1.0 / control_rate_hz
     if not np.allclose(np.diff(reference.time[:2]), dt):

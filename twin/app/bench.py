@@ -42,6 +42,7 @@ from gantry_twin.controllers import (
 from gantry_twin.models import GantryParameters
 from gantry_twin.twin.friction import STICK_EQUALITIES
 from gantry_twin.twin.machine import GantryTwin
+from gantry_twin.twin.native import install_zero_timer
 from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ, simulate
 from gantry_twin.twin.scenarios import get_scenario
 
@@ -79,6 +80,7 @@ def _sliding(twin: GantryTwin) -> None:
 
 def _bare_step_time(twin: GantryTwin, steps: int) -> float:
     """Seconds per mj_step of the twin's model, in C, no callback, no friction law."""
+    install_zero_timer()  # as every twin step has it
     _sliding(twin)
     start = time.process_time()
     mujoco.mj_step(twin.model, twin.data, nstep=steps)
