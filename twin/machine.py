@@ -22,6 +22,7 @@ from gantry_twin.models.realism import EXACT, Realism
 from .build import ACTUATORS, build_model
 from .friction import FRICTION_MODES, IdealCoulomb
 from .lugre import LuGreFriction
+from .native import install_zero_timer
 
 __all__ = ["ACTUATORS", "ENCODERS", "FRICTION_MODES", "GantryTwin", "resolve_seed"]
 
@@ -98,6 +99,9 @@ class GantryTwin:
 
     def step(self, nstep: int = 1) -> None:
         """Advances ``nstep`` physics steps with the forces in ``data.ctrl``, friction included."""
+        # MuJoCo's profiler timers cost and tell the twin nothing; installed at the first
+        # step, so a command refused before it runs never pays for importing numba.
+        install_zero_timer()
         if self.friction is None:
             mujoco.mj_step(self.model, self.data, nstep=nstep)
             return
