@@ -1,11 +1,14 @@
 """Identification: the paper's experiments (section 2.4) and their estimators.
 
 The experiments drive the twin through its actuators and read its encoders
-only; the campaign recovers every Table I parameter with standard errors.
+only; the campaign recovers every Table I parameter with a noise standard
+error, a bias bound and the 95 % interval of both.
 """
 
-from .campaign import EXPERIMENTS, Campaign, comparison, eq21_allowance, run_campaign
-from .experiments import Bench, ExperimentResult, SaturationError
+from .bench import Bench, SaturationError
+from .campaign import EXPERIMENTS, Campaign, run_campaign
+from .comparison import comparison
+from .experiments import Experiment, ExperimentResult
 from .fit import Estimate, Fit, least_squares
 from .program import Move, Phase, Program
 from .signals import Signals
@@ -15,6 +18,7 @@ __all__ = [
     "Bench",
     "Campaign",
     "Estimate",
+    "Experiment",
     "ExperimentResult",
     "Fit",
     "Move",
@@ -23,7 +27,6 @@ __all__ = [
     "SaturationError",
     "Signals",
     "comparison",
-    "eq21_allowance",
     "least_squares",
     "run_campaign",
 ]

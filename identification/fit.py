@@ -1,30 +1,44 @@
-"""Least-squares fits with standard errors from the residuals."""
+"""Least-squares and instrumental-variable fits, and the identified values they give."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping
 
 import numpy as np
 
-__all__ = ["Estimate", "Fit", "combine", "least_squares", "propagate"]
+__all__ = ["Z_95", "Estimate", "Fit", "least_squares"]
+
+
+Z_95 = 1.96
+"""Two-sided 95 % quantile of the normal distribution."""
 
 
 @dataclasses.dataclass(frozen=True)
 class Estimate:
-    """An identified value.
+    """An identified value and its two parts of uncertainty.
 
     Attributes:
       value: the estimate, SI units.
-      std_error: its standard error from the regression residuals (samples
-        treated as independent, so on correlated data a lower bound).
+      std_error: its noise standard error (``uncertainty``: a jackknife over the
+        experiment's windows, carried through later fits and derived values).
       source: which experiment (or relation) gave it.
+      bias_bound: what the method cannot resolve even without noise, same units
+        (``bias``); the parts it is the sum of in ``bias_from``.
     """
 
     value: float
     std_error: float
     source: str
+    bias_bound: float = 0.0
+    bias_from: Mapping[str, float] = dataclasses.field(default_factory=dict)
+
+    @property
+    def interval_95(self) -> tuple[float, float]:
+        """value ± (bias_bound + 1.96 std_error)."""
+        half = self.bias_bound + Z_95 * self.std_error
+        return self.value - half, self.value + half
 
 
 @dataclasses.dataclass(frozen=True)
@@ -32,7 +46,9 @@ class Fit:
     """Result of b ≈ A x.
 
     Attributes:
-      names: one per column of A. values, std_errors: per column.
+      names: one per column of A. values: per column.
+      std_errors: per column, with the residuals taken as independent samples (what one
+        fit alone can say; the campaign's standard errors come from ``uncertainty``).
       residual_rms: RMS of b - A x, in the units of b. samples: rows of A.
       regressor: the column to plot the fit against (``names[plot]``).
       target, prediction: b and A x, for plotting the fit.
@@ -50,12 +66,6 @@ class Fit:
 
     def __getitem__(self, name: str) -> float:
         return float(self.values[self.names.index(name)])
-
-    def estimate(self, name: str, source: str, scale: float = 1.0) -> Estimate:
-        """Column ``name`` times ``scale`` as an :class:`Estimate`."""
-        index = self.names.index(name)
-        return Estimate(scale * float(self.values[index]),
-                        abs(scale) * float(self.std_errors[index]), source)
 
 
 def least_squares(columns: Mapping[str, np.ndarray], target: np.ndarray,
@@ -103,24 +113,3 @@ def least_squares(columns: Mapping[str, np.ndarray], target: np.ndarray,
     index = names.index(plot) if plot is not None else 0
     return Fit(names, x, np.sqrt(np.diag(covariance)), math.sqrt(float(np.mean(residual**2))), n,
                regressor=a[:, index], target=b, prediction=a @ x, plot=index)
-
-
-def combine(values: Sequence[Estimate], weights: Sequence[float], source: str) -> Estimate:
-    """Σ w_i x_i with the standard errors added in quadrature (independent inputs)."""
-    value = sum(w * e.value for w, e in zip(weights, values, strict=True))
-    error = math.sqrt(sum((w * e.std_error) ** 2 for w, e in zip(weights, values, strict=True)))
-    return Estimate(value, error, source)
-
-
-def propagate(function: Callable[..., float], inputs: Sequence[Estimate], source: str
-              ) -> Estimate:
-    """f(inputs) with a first-order (finite-difference) standard error, inputs independent."""
-    values = [e.value for e in inputs]
-    value = function(*values)
-    variance = 0.0
-    for i, e in enumerate(inputs):
-        step = 1e-6 * max(abs(values[i]), 1e-9)
-        shifted = list(values)
-        shifted[i] += step
-        variance += ((function(*shifted) - value) / step * e.std_error) ** 2
-    return Estimate(float(value), math.sqrt(variance), source)

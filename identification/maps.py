@@ -7,11 +7,15 @@ At constant speed and far below the loops' crossover the command balances
 what the axis meets: F(q, ±v) = -F_detent(q) ± c(q) with c(q) = c_c(q) + c_g(q) v.
 So, on a common position grid,
 
-- the half sum (F+ + F-)/2 = -F_detent(q): its pitch is the highest peak of the
-  spatial spectrum (not assumed), refined with amplitude, phase and a second
+- the half sum (F+ + F-)/2 = -F_detent(q): its pitch is the strongest peak of
+  the spatial spectrum (not assumed), refined with amplitude, phase and a second
   harmonic by nonlinear least squares;
 - the half difference (F+ - F-)/2 = c(q): its mean, and the relative ripple
   with the wavelength found the same way.
+
+A map (and a second detent harmonic) is kept only when its peak is significant
+against the noise (``spectral``: Fisher's test over the band at level 1e-3):
+a machine without detent gets no detent map, one without ripple no ripple map.
 
 For X1 and X2 this is exact in the quasi-static limit: the two motors must
 cancel the disturbances' total force and their torque, two equations for two
@@ -32,7 +36,8 @@ from gantry_twin.controllers.compensation import AXES, Compensation, DetentMap, 
 from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.twin import simulate
 
-from .experiments import Bench
+from .bench import Bench
+from .spectral import LEVEL, harmonic_p_value, strongest_peak
 
 __all__ = ["MAP_SPEED_M_S", "MapFits", "identify_maps"]
 
@@ -45,16 +50,21 @@ _MIN_PERIODS = 2.0
 
 @dataclasses.dataclass(frozen=True)
 class MapFits:
-    """What the traverses gave: the compensation, and per axis the mean friction force."""
+    """What the traverses gave: the compensation (only the harmonics the data show), per
+    axis the mean friction force, and the significance test of each map by axis."""
 
     compensation: Compensation
     friction_mean_N: tuple[float, float, float]
     speed_m_s: float
+    significance: dict[str, dict[str, dict[str, Any]]] = dataclasses.field(
+        default_factory=dict)
 
     def as_json(self, truth: Any = None) -> dict[str, Any]:
-        """``{"cogging": {axis: {...}}, "friction": {axis: {...}}}`` with ``"true"`` beside
-        each when ``truth`` (a ``models.realism.Realism``) is given."""
+        """``{"cogging": {axis: {...}}, "friction": {axis: {...}}, "significance": {...}}``
+        with ``"true"`` beside each map when ``truth`` (a ``models.realism.Realism``) is
+        given; ``"significance"`` has every axis's test, kept or not."""
         out = self.compensation.as_dict()
+        out["significance"] = self.significance
         for i, axis in enumerate(AXES):
             if axis in out["friction"]:
                 out["friction"][axis]["mean_N"] = self.friction_mean_N[i]
@@ -113,36 +123,28 @@ def _passes(position: np.ndarray, force: np.ndarray, velocity: np.ndarray, strok
     return grid, out[0], out[1]
 
 
-def _dominant_period(grid: np.ndarray, signal: np.ndarray, shortest: float) -> float:
-    """The spatial period of the highest spectral peak, refined by parabolic interpolation."""
-    n = len(signal)
-    padded = 8 * n
-    spectrum = np.abs(np.fft.rfft((signal - signal.mean()) * np.hanning(n), padded))
-    frequency = np.fft.rfftfreq(padded, _GRID_M)
+def _fit_detent(grid: np.ndarray, detent: np.ndarray) -> tuple[DetentMap | None, dict[str, Any]]:
+    """The detent map where the half sum shows one (:mod:`spectral`), and the test."""
     span = grid[-1] - grid[0]
-    usable = (frequency >= _MIN_PERIODS / span) & (frequency <= 1.0 / shortest)
-    k = int(np.flatnonzero(usable)[np.argmax(spectrum[usable])])
-    a, b, c = np.log(spectrum[k - 1:k + 2] + 1e-300)
-    shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
-    return float(1.0 / (frequency[k] + shift * (frequency[1] - frequency[0])))
-
-
-def _fit_detent(grid: np.ndarray, detent: np.ndarray) -> DetentMap:
-    pitch = _dominant_period(grid, detent, 4 * _GRID_M)
+    peak = strongest_peak(detent, _GRID_M, 4 * _GRID_M, span / _MIN_PERIODS)
+    test = {**peak.as_dict(), "kept": peak.significant}
+    if not peak.significant:
+        return None, test
+    second = harmonic_p_value(detent, _GRID_M, peak.period / 2.0)
+    test["second_harmonic_p_value"] = second
+    orders = (1, 2) if second < LEVEL else (1,)
 
     def model(x: np.ndarray) -> np.ndarray:
         angle = 2.0 * math.pi * grid / x[0]
-        return (x[1] * np.sin(angle + x[2]) + x[3] * np.sin(2 * angle + x[4]) + x[5])
+        return x[-1] + sum(x[2 * i - 1] * np.sin(i * angle + x[2 * i]) for i in orders)
 
-    first = _harmonic(grid, detent, pitch, 1)
-    second = _harmonic(grid, detent, pitch, 2)
-    start = [pitch, *first, *second, float(detent.mean())]
-    fit = least_squares(lambda x: model(x) - detent, start, x_scale="jac")
-    p, a1, f1, a2, f2, _ = fit.x
-    a1, f1 = _positive(a1, f1)
-    a2, f2 = _positive(a2, f2)
-    return DetentMap(pitch_m=float(p), amplitude_N=a1, phase_rad=f1, amplitude2_N=a2,
-                     phase2_rad=f2)
+    start = [peak.period, *(v for i in orders for v in _harmonic(grid, detent, peak.period, i)),
+             float(detent.mean())]
+    x = least_squares(lambda x: model(x) - detent, start, x_scale="jac").x
+    a1, f1 = _positive(x[1], x[2])
+    a2, f2 = _positive(x[3], x[4]) if len(orders) == 2 else (0.0, 0.0)
+    return DetentMap(pitch_m=float(x[0]), amplitude_N=a1, phase_rad=f1, amplitude2_N=a2,
+                     phase2_rad=f2), test
 
 
 def _harmonic(grid: np.ndarray, signal: np.ndarray, period: float, order: int
@@ -160,12 +162,18 @@ def _positive(amplitude: float, phase: float) -> tuple[float, float]:
     return float(amplitude), float(math.remainder(phase, 2.0 * math.pi))
 
 
-def _fit_friction(grid: np.ndarray, friction: np.ndarray) -> tuple[FrictionMap, float]:
+def _fit_friction(grid: np.ndarray, friction: np.ndarray
+                  ) -> tuple[FrictionMap | None, float, dict[str, Any]]:
+    """The friction ripple where the half difference shows one, its mean, and the test."""
     mean = float(friction.mean())
-    wavelength = _dominant_period(grid, friction, 10 * _GRID_M)
-    amplitude, phase = _harmonic(grid, friction, wavelength, 1)
-    return FrictionMap(wavelength_m=wavelength, amplitude=float(amplitude / mean),
-                       phase_rad=phase), mean
+    span = grid[-1] - grid[0]
+    peak = strongest_peak(friction, _GRID_M, 10 * _GRID_M, span / _MIN_PERIODS)
+    test = {**peak.as_dict(), "kept": peak.significant}
+    if not peak.significant:
+        return None, mean, test
+    amplitude, phase = _harmonic(grid, friction, peak.period, 1)
+    return FrictionMap(wavelength_m=peak.period, amplitude=float(amplitude / mean),
+                       phase_rad=phase), mean, test
 
 
 def identify_maps(bench: Bench) -> MapFits:
@@ -174,6 +182,7 @@ def identify_maps(bench: Bench) -> MapFits:
     cogging: list[DetentMap | None] = [None] * 3
     friction: list[FrictionMap | None] = [None] * 3
     means = [0.0, 0.0, 0.0]
+    tests: dict[str, dict[str, dict[str, Any]]] = {"cogging": {}, "friction": {}}
     for moving, axes in (((True, True, False), (0, 1)), ((False, False, True), (2,))):
         reference = _traverse(stroke, bench.rate_hz, moving)
         controller = IndependentAxis(bench.prior, 1.0 / bench.rate_hz, bench.twin.force_limits,
@@ -184,7 +193,21 @@ def identify_maps(bench: Bench) -> MapFits:
         for i in axes:
             grid, forth, back = _passes(recording.position[:, i], recording.force[:, i],
                                         recording.velocity[:, i], stroke)
-            cogging[i] = _fit_detent(grid, -(forth + back) / 2.0)
-            friction[i], means[i] = _fit_friction(grid, (forth - back) / 2.0)
+            cogging[i], tests["cogging"][AXES[i]] = _fit_detent(grid, -(forth + back) / 2.0)
+            friction[i], means[i], tests["friction"][AXES[i]] = _fit_friction(
+                grid, (forth - back) / 2.0)
     return MapFits(Compensation(tuple(cogging), tuple(friction)),  # type: ignore[arg-type]
-                   tuple(means), MAP_SPEED_M_S)  # type: ignore[arg-type]
+                   tuple(means), MAP_SPEED_M_S, tests)  # type: ignore[arg-type]
+
+
+def significance_lines(document: dict[str, Any]) -> str:
+    """One line per axis and map of the tests behind ``document`` (``MapFits.as_json``):
+    what was kept, the peak's period and p-value, the level; for a compensation file."""
+    lines = []
+    for kind, label in (("cogging", "detent"), ("friction", "friction ripple")):
+        for axis, test in document.get("significance", {}).get(kind, {}).items():
+            verdict = "kept" if test["kept"] else "none (not significant)"
+            lines.append(f"{axis} {label}: {verdict}; strongest peak at "
+                         f"{test['period'] * 1e3:.3f} mm, p = {test['p_value']:.3g} "
+                         f"(level {test['level']:g}, {test['bins']} bins)")
+    return "\n".join(lines)

@@ -62,6 +62,8 @@ class Signals:
       set_acceleration, set_alpha: the set-point's mean acceleration over the
         interval, m/s^2 (X1, X2, Y) and rad/s^2 (yaw): instruments for the
         fits whose regressor is a measured acceleration.
+      set_position, set_velocity: the set-point's mid-interval X1, X2, Y, m and
+        m/s: what windows and rows are selected on (free of the encoders' noise).
     """
 
     time: np.ndarray
@@ -76,6 +78,8 @@ class Signals:
     rail_spacing: float
     set_acceleration: np.ndarray
     set_alpha: np.ndarray
+    set_position: np.ndarray
+    set_velocity: np.ndarray
 
     @classmethod
     def from_recording(cls, recording: Recording, rail_spacing: float,
@@ -122,6 +126,8 @@ class Signals:
             rail_spacing=rail_spacing,
             set_acceleration=np.diff(ref_vel, axis=0) / dt,
             set_alpha=np.diff(ref_omega) / dt,
+            set_position=0.5 * (ref_pos[1:] + ref_pos[:-1]),
+            set_velocity=0.5 * (ref_vel[1:] + ref_vel[:-1]),
         )
 
     def friction_torque(self, forces: np.ndarray) -> np.ndarray:

@@ -18,29 +18,40 @@ import scipy.signal
 from gantry_twin.controllers.compensation import Compensation
 from gantry_twin.twin import Recording
 
-from .program import Program
+from .program import Phase, Program
 from .signals import STANDSTILL_M_S, Signals
 
-__all__ = ["oscillation_columns", "rows", "whole_pitches", "without_detent"]
+__all__ = ["oscillation_columns", "phases", "ringing_frequency", "rows",
+           "whole_pitches", "without_detent"]
+
+
+def phases(program: Program, kinds: Iterable[str], axes: tuple[int, ...]) -> list[Phase]:
+    """The phases of ``kinds`` of the moves of ``axes``: the windows a fit uses, in order."""
+    kinds = set(kinds)
+    return [p for p in program.phases if p.kind in kinds and p.axes == axes]
 
 
 def rows(signals: Signals, program: Program, kinds: Iterable[str], axes: tuple[int, ...],
-         settle: float, moving: tuple[int, ...] = (), pitch: tuple[int, float] | None = None
-         ) -> np.ndarray:
+         settle: float, moving: tuple[int, ...] = (), pitch: tuple[int, float] | None = None,
+         drop: int | None = None, lag: float = 0.0) -> np.ndarray:
     """Intervals of the phases of ``kinds`` for moves of ``axes``, cut by rule.
 
-    ``moving`` lists axes that must slide (faster than the standstill band).
-    ``pitch`` (axis, m): each window that spans a detent pitch of that axis is cut to
-    whole pitches (:func:`whole_pitches`).
+    Every rule reads the set-point, never a measurement: a selection on noisy
+    readings would keep or drop rows by their noise. ``moving`` lists axes that
+    must slide: set-point speed of at least STANDSTILL_M_S + |set-point
+    acceleration| ``lag`` (s), the loops' velocity lag where an acceleration starts.
+    ``pitch`` (axis, m): each window that spans a detent pitch of that axis is cut
+    to whole pitches (:func:`whole_pitches`). ``drop``: the index (in :func:`phases`) of a
+    window left out, for the jackknife.
     """
-    kinds = set(kinds)
-    picked = [signals.window(p.start, p.end, settle) for p in program.phases
-              if p.kind in kinds and p.axes == axes]
+    picked = [signals.window(p.start, p.end, settle)
+              for i, p in enumerate(phases(program, kinds, axes)) if i != drop]
     if pitch is not None:
         picked = [whole_pitches(signals, window, *pitch) for window in picked]
     index = np.concatenate(picked) if picked else np.arange(0)
     for axis in moving:
-        index = index[np.abs(signals.velocity[index, axis]) >= STANDSTILL_M_S]
+        band = STANDSTILL_M_S + np.abs(signals.set_acceleration[index, axis]) * lag
+        index = index[np.abs(signals.set_velocity[index, axis]) >= band]
     if len(index) < 50:
         raise ValueError("an identification window kept fewer than 50 samples")
     return index
@@ -59,7 +70,7 @@ def whole_pitches(signals: Signals, window: np.ndarray, axis: int, pitch: float
     """
     if len(window) == 0:
         return window
-    travel = np.abs(signals.position[window, axis] - signals.position[window[0], axis])
+    travel = np.abs(signals.set_position[window, axis] - signals.set_position[window[0], axis])
     whole = math.floor(travel[-1] / pitch)
     return window if whole < 1 else window[travel < whole * pitch]
 
@@ -82,23 +93,31 @@ def without_detent(recording: Recording, compensation: Compensation) -> Recordin
     return dataclasses.replace(recording, force=force)
 
 
-def oscillation_columns(time: np.ndarray, residual: np.ndarray, band: tuple[float, float] = (
-        10.0, 150.0), significance: float = 30.0) -> dict[str, np.ndarray]:
-    """Nuisance columns for a lightly damped mode ringing through constant-velocity windows.
+def ringing_frequency(time: np.ndarray, residual: np.ndarray, band: tuple[float, float] = (
+        10.0, 150.0), significance: float = 30.0) -> float | None:
+    """Frequency of a lightly damped mode ringing through constant-velocity windows, Hz.
 
     A base mode the accelerations excite (the encoders read against the base) still rings
     when a cruise window starts; over a window of a few periods its force does not average
     out of a friction fit. Its frequency is the highest peak of the residual's
     Lomb-Scargle periodogram (the windows have gaps) in ``band``, if it stands
-    ``significance`` times above the median; each window then gets its own sine and
-    cosine at it, and the same times t for the decay. No columns without such a peak.
+    ``significance`` times above the median; None without such a peak.
     """
     frequency = np.linspace(*band, 2000)
     power = scipy.signal.lombscargle(time, residual - residual.mean(), 2.0 * math.pi * frequency)
     peak = int(np.argmax(power))
     if power[peak] < significance * float(np.median(power)):
+        return None
+    return float(frequency[peak])
+
+
+def oscillation_columns(time: np.ndarray, frequency: float | None) -> dict[str, np.ndarray]:
+    """Nuisance columns of a mode at ``frequency`` (Hz; None: no columns): each window
+    (a run of ``time`` without gaps) gets its own sine and cosine, and the same times t
+    for the decay."""
+    if frequency is None:
         return {}
-    omega = 2.0 * math.pi * frequency[peak]
+    omega = 2.0 * math.pi * frequency
     breaks = np.flatnonzero(np.diff(time) > 1.5 * float(np.median(np.diff(time)))) + 1
     columns = {}
     for w, part in enumerate(np.split(np.arange(len(time)), breaks)):

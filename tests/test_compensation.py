@@ -20,8 +20,9 @@ from gantry_twin.controllers.compensation import (
     save_compensation,
 )
 from gantry_twin.identification.experiments import Bench
-from gantry_twin.identification.maps import identify_maps
+from gantry_twin.identification.maps import identify_maps, significance_lines
 from gantry_twin.identification.presliding import identify_friction_dynamics
+from gantry_twin.identification.spectral import LEVEL
 from gantry_twin.models import TABLE_I
 from gantry_twin.models.realism import (
     PAPER_REALISM_TOML,
@@ -86,6 +87,31 @@ def test_friction_ripple_is_found(maps: object) -> None:
     viscous = (TABLE_I.c_g1, TABLE_I.c_g2, TABLE_I.c_y)
     for i, mean in enumerate(maps.friction_mean_N):  # type: ignore[attr-defined]
         assert mean == pytest.approx(coulomb[i] + viscous[i] * 0.04, rel=0.03)
+
+
+def test_maps_are_kept_with_their_significance(maps: object) -> None:
+    tests = maps.significance  # type: ignore[attr-defined]
+    for kind in ("cogging", "friction"):
+        assert set(tests[kind]) == {"X1", "X2", "Y"}
+        for test in tests[kind].values():
+            assert test["kept"] and test["p_value"] < LEVEL
+    document = maps.as_json()  # type: ignore[attr-defined]
+    assert document["significance"] == tests
+    assert "X1 detent: kept" in significance_lines(document)
+
+
+def test_noise_alone_gives_no_detent_and_no_ripple_map() -> None:
+    """Encoder noise only (no detent, no ripple): every axis's strongest spectral peak is
+    not significant, so the compensation has no detent and no friction map."""
+    twin = GantryTwin(TABLE_I, realism=Realism(encoder=OTHER.encoder), seed=5)
+    fits = identify_maps(Bench(twin, TABLE_I.L_b, TABLE_I.L_h))
+    assert fits.compensation.cogging == (None, None, None)
+    assert fits.compensation.friction == (None, None, None)
+    for kind in ("cogging", "friction"):
+        for test in fits.significance[kind].values():
+            assert not test["kept"] and test["p_value"] >= LEVEL
+    assert fits.friction_mean_N[0] == pytest.approx(TABLE_I.c_c1 + TABLE_I.c_g1 * 0.04,
+                                                   rel=0.03)
 
 
 def test_friction_dynamics_are_found(dynamics: object) -> None:
@@ -235,11 +261,11 @@ def _assert_within_3_percent(bench: Bench) -> None:
     eq. (21) allowance plus 3 %)."""
     from gantry_twin.identification import comparison, run_campaign
 
-    rows = comparison(run_campaign(bench), TABLE_I)["parameters"]
+    rows = comparison(run_campaign(bench, bias=False), TABLE_I)["parameters"]
     for key, row in rows.items():
         if row["true"] == 0.0:
             continue
-        bound = row.get("eq21_allowance", 0.0) + 0.03 if key == "J_h" else 0.03
+        bound = abs(row.get("eq21_error", 0.0)) + 0.03 if key == "J_h" else 0.03
         assert abs(row["rel_error"]) < bound, (key, row["rel_error"])
 
 

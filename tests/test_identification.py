@@ -15,7 +15,6 @@ from gantry_twin.identification import (
     Move,
     Program,
     comparison,
-    eq21_allowance,
     least_squares,
     run_campaign,
 )
@@ -69,8 +68,8 @@ def _truth(p: GantryParameters) -> dict[str, float]:
             "M": p.total_mass, "m_1-m_2": p.m_1 - p.m_2, "m_h": p.m_h, "d": p.d}
 
 
-def _campaign(p: GantryParameters) -> Campaign:
-    return run_campaign(Bench(GantryTwin(p), p.L_b, p.L_h))
+def _campaign(p: GantryParameters, bias: bool = True) -> Campaign:
+    return run_campaign(Bench(GantryTwin(p), p.L_b, p.L_h), bias=bias)
 
 
 @pytest.fixture(scope="module")
@@ -104,11 +103,31 @@ def test_table_i_within_one_percent(table_i: Campaign) -> None:
     rows = comparison(table_i, TABLE_I)["parameters"]
     assert set(rows) == set(GantryParameters.symbols())
     for key, row in rows.items():
-        bound = 0.01 + row.get("eq21_allowance", 0.0)
+        bound = 0.01 + abs(row.get("eq21_error", 0.0))
         assert abs(row["rel_error"]) < bound, key
         assert row["std_error"] >= 0.0
     # J_h: Table I's 0.05 is 5 % off m_h L_h²/12 = 0.0526, and that is all the error.
-    assert eq21_allowance(TABLE_I)["J_h"] == pytest.approx(0.0521, abs=1e-3)
+    assert rows["J_h"]["eq21_error"] == pytest.approx(0.0521, abs=1e-3)
+
+
+@pytest.mark.parametrize("name", ["table_i", "other"])
+def test_exact_twin_every_true_value_inside_its_interval(name: str,
+                                                         request: pytest.FixtureRequest) -> None:
+    """No noise: the intervals are the bias bounds (method and eq. 21) and the windows'
+    spread; each holds the truth, and J_b, J_h stay within eq. (21)'s allowance."""
+    campaign = request.getfixturevalue(name)
+    truth = TABLE_I if name == "table_i" else other_machine()
+    result = comparison(campaign, truth)
+    for key, row in {**result["parameters"], **result["measured"]}.items():
+        lo, hi = row["interval_95"]
+        assert lo <= row["true"] <= hi, (key, row)
+        assert row["covered"] and row["bias_bound"] >= 0.0 and row["std_error"] >= 0.0
+        assert set(row) >= {"identified", "std_error", "bias_bound", "interval_95", "source"}
+    for key in ("J_b", "J_h"):
+        row = result["parameters"][key]
+        assert abs(row["rel_error"]) <= row["eq21_allowance"], key
+    assert campaign.method_bias is not None
+    assert result["parameters"]["k_b1"]["bias_from"]["split"] > 0.0
 
 
 def test_another_gantry_within_two_percent(other: Campaign) -> None:
@@ -123,7 +142,7 @@ def test_another_gantry_within_two_percent(other: Campaign) -> None:
 
 def test_another_gantry_with_equal_flexures_every_parameter_within_two_percent() -> None:
     machine = _equal_flexures()
-    rows = comparison(_campaign(machine), machine)["parameters"]
+    rows = comparison(_campaign(machine, bias=False), machine)["parameters"]
     for key, row in rows.items():
         assert abs(row["rel_error"]) < 0.02, key
 
@@ -164,12 +183,14 @@ def test_identify_cli_round_trips_the_parameters(tmp_path: pathlib.Path,
     payload = json.loads(out.read_text())
     assert set(payload["parameters"]) == set(GantryParameters.symbols())
     for row in payload["parameters"].values():
-        assert set(row) >= {"true", "identified", "rel_error", "std_error", "source"}
+        assert set(row) >= {"true", "identified", "rel_error", "std_error", "bias_bound",
+                            "interval_95", "source"}
+        assert row["covered"], row
     assert payload["wall_time_s"] > 0.0
     identified = load_parameters(saved)
     assert identified.m_h == pytest.approx(payload["parameters"]["m_h"]["identified"])
     text = capsys.readouterr().out
-    assert "eq. (21)" in text and "std error" in text
+    assert "eq. (21)" in text and "std error" in text and "95 % interval" in text
     overlay = tmp_path / "validate.rrd"
     for command in (["run", "p2p-sync", "--params", str(saved)],
                     ["compare", "p2p-sync", "--model-params", str(saved)],

@@ -228,6 +228,7 @@ def _identify_maps(args: argparse.Namespace, params: Any, machine: dict[str, Any
     the campaign's estimators then take the maps into account."""
     from gantry_twin.controllers.compensation import save_compensation
     from gantry_twin.identification.experiments import Bench
+    from gantry_twin.identification.maps import significance_lines
     from gantry_twin.identification.presliding import identify_compensation
     from gantry_twin.twin.machine import GantryTwin
 
@@ -240,7 +241,7 @@ def _identify_maps(args: argparse.Namespace, params: Any, machine: dict[str, Any
     if args.save_compensation is not None:
         save_compensation(compensation, args.save_compensation,
                           "identified by gantry-twin identify: traverses at 40 mm/s, moves at "
-                          "0.25-16 mm/s, the drives' settings")
+                          "0.25-16 mm/s, the drives' settings\n" + significance_lines(document))
         print(f"wrote {args.save_compensation}")
     print()
     return compensation, document

@@ -163,21 +163,34 @@ def print_claim_columns(exact: Sequence[dict[str, Any]], real: Sequence[dict[str
     print_table(table, header=header)
 
 
+def _significance(document: dict[str, Any], kind: str, axis: str) -> str:
+    test = document.get("significance", {}).get(kind, {}).get(axis)
+    return "" if test is None else f", p = {test['p_value']:.2g}"
+
+
 def print_maps(document: dict[str, Any]) -> None:
-    """Identified detent and friction maps per axis, with the truth when known."""
+    """Identified detent and friction maps per axis, with the truth when known; each map's
+    significance (p-value of its spectral peak), and the axes the data show none on."""
     rows = []
     for axis, entry in document["cogging"].items():
         true = entry.get("true", {})
         rows.append((f"{axis} detent", f"pitch {entry['pitch_m'] * 1e3:.3f} mm, "
                      f"{entry['amplitude_N']:.3f} N, phase {entry['phase_rad']:+.3f} rad"
+                     + _significance(document, "cogging", axis)
                      + (f" (true {true['pitch_m'] * 1e3:.3f} mm, {true['amplitude_N']:.3f} N,"
                         f" {true['phase_rad']:+.3f})" if true else "")))
     for axis, entry in document["friction"].items():
         true = entry.get("true", {})
         rows.append((f"{axis} friction", f"mean {entry['mean_N']:.2f} N, ripple "
                      f"{100 * entry['amplitude']:.2f} % over {entry['wavelength_m'] * 1e3:.1f} mm"
+                     + _significance(document, "friction", axis)
                      + (f" (true {100 * true['amplitude']:.2f} % over "
                         f"{true['wavelength_m'] * 1e3:.1f} mm)" if true else "")))
+    for kind, label in (("cogging", "detent"), ("friction", "friction ripple")):
+        for axis, test in document.get("significance", {}).get(kind, {}).items():
+            if not test["kept"]:
+                rows.append((f"{axis} {label}", f"none: the strongest peak has p = "
+                             f"{test['p_value']:.2g} (kept below {test['level']:g})"))
     for axis, entry in document.get("lugre", {}).items():
         rows.append((f"{axis} LuGre", _lugre_text(entry)
                      + (f" (true {_lugre_text(entry['true'])})" if "true" in entry else "")))
@@ -259,30 +272,42 @@ def _relative(value: float | None) -> str:
     return "n/a" if value is None else f"{100.0 * value:+.3f} %"
 
 
+def _uncertainty_cells(row: dict[str, Any]) -> tuple[str, ...]:
+    lo, hi = row["interval_95"]
+    inside = "" if "true" not in row else ("yes" if row["covered"] else "NO")
+    return (f"{row['std_error']:.2g}", f"{row['bias_bound']:.2g}", f"[{lo:.6g}, {hi:.6g}]",
+            inside)
+
+
+_HEADER = ("true", "identified", "error", "std error", "bias bound", "95 % interval",
+           "true inside", "from")
+
+
 def print_identification(result: dict[str, Any]) -> None:
-    """``gantry-twin identify``: every Table I symbol, true against identified."""
-    rows = []
-    for key, row in result["parameters"].items():
-        rows.append((key, f"{row['true']:.6g}", f"{row['identified']:.6g}",
-                     _relative(row["rel_error"]), f"{row['std_error']:.2g}", row["source"]))
-    print_table(rows, header=("parameter", "true", "identified", "error", "std error",
-                              "from"))
+    """``gantry-twin identify``: every Table I symbol, true against identified, with the
+    noise standard error, the bias bound and the 95 % interval of both."""
+    def rows(entries: dict[str, Any]) -> list[tuple[str, ...]]:
+        return [(key, f"{row['true']:.6g}", f"{row['identified']:.6g}",
+                 _relative(row["rel_error"]), *_uncertainty_cells(row), row["source"])
+                for key, row in entries.items()]
+
+    print_table(rows(result["parameters"]), header=("parameter", *_HEADER))
     print("\nmeasured directly:")
-    print_table([(key, f"{row['true']:.6g}", f"{row['identified']:.6g}",
-                  _relative(row["rel_error"]), f"{row['std_error']:.2g}", row["source"])
-                 for key, row in result["measured"].items()],
-                header=("quantity", "true", "identified", "error", "std error", "from"))
+    print_table(rows(result["measured"]), header=("quantity", *_HEADER))
     p = result["parameters"]
     notes = [
+        "95 % interval = identified ± (bias bound + 1.96 std error). std error: noise, from a "
+        "jackknife over each experiment's windows, carried through the later fits and eq. (21) "
+        "with the covariances. bias bound: what the method cannot resolve without noise, "
+        "its parts in the JSON's bias_from (method: twice the bias the campaign measures on an "
+        "exact twin of the identified parameters; eq21: the bar inertias; split: see below).",
         "k_b1, k_b2 and c_b1, c_b2 act only as sums on F1, F2: each is half the identified "
-        "sum, as Table I splits them.",
-        f"J_b and J_h follow from eq. (21), J = m L²/12; the true values here differ from that "
-        f"by {100 * p['J_b']['eq21_allowance']:.2f} % and "
-        f"{100 * p['J_h']['eq21_allowance']:.2f} %, which bounds what the procedure can recover "
-        "(and biases m_b, m_1, m_2 a little).",
-        "standard errors treat samples as independent: on these correlated samples they are "
-        "lower bounds.",
-        f"campaign wall time {result['wall_time_s']:.1f} s"]
+        "sum, as Table I splits them, and its interval spans every split.",
+        f"J_b and J_h follow from eq. (21), J = m L²/12; the true values here are "
+        f"{100 * abs(p['J_b']['eq21_error']):.3f} % and {100 * abs(p['J_h']['eq21_error']):.2f} "
+        f"% from what eq. (21) gives; with the cross-term the allowance is "
+        f"{100 * p['J_b']['eq21_allowance']:.3f} % and {100 * p['J_h']['eq21_allowance']:.2f} %.",
+        f"campaign wall time {result['wall_time_s']:.1f} s (both passes)"]
     print("\nnotes:")
     for note in notes:
         print(textwrap.fill(note, width=98, initial_indent="  ", subsequent_indent="    "))
@@ -313,10 +338,11 @@ def print_sysid(result: dict[str, Any]) -> None:
 
 def identification_markdown(result: dict[str, Any]) -> str:
     """The identify table as Markdown, for the recording's text view."""
-    lines = ["| parameter | true | identified | error | std error | from |",
-             "| --- | --- | --- | --- | --- | --- |"]
+    lines = ["| parameter | true | identified | error | std error | bias bound | "
+             "95 % interval | true inside | from |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for key, row in {**result["parameters"], **result["measured"]}.items():
+        cells = " | ".join(_uncertainty_cells(row))
         lines.append(f"| {key} | {row['true']:.6g} | {row['identified']:.6g} | "
-                     f"{_relative(row['rel_error'])} | {row['std_error']:.2g} | "
-                     f"{row['source']} |")
+                     f"{_relative(row['rel_error'])} | {cells} | {row['source']} |")
     return "\n".join(lines) + "\n"

@@ -1,0 +1,84 @@
+"""Bias bounds: what the procedure cannot resolve even without noise, per parameter.
+
+Two parts, each stated with where it comes from:
+
+- **method**: the simplified model's neglected terms (Coriolis and yaw-payload
+  coupling, the base and force loops as far as the twin has them), finite
+  windows and the estimators' own choices. The campaign measures it by running
+  itself once more on an exact twin (noise-free encoders, the drives' stated
+  settings) built from the identified parameters: b = θ̂(θ̂) - θ̂ is its bias at
+  the identified point, b(θ) + O(b ∂b/∂θ) at the truth. The bound is
+  :data:`METHOD_FACTOR` |b|: a bias that changes by up to its own size between
+  the identified and the true parameters is covered. Realism the user cannot
+  state (a base mode, pre-sliding, a detent left in the data) is not in it.
+- **eq. (21)**: the bar inertias J = m L²/12 the procedure must assume. With the
+  true J_b = m_b L_b²/12 + ΔJ_b and J_h = m_h L_h²/12 + ΔJ_h, eq. (20) read with
+  ΔJ = 0 gives m̂_b = m_b - 6 (ΔJ_b + ΔJ_h)/L_b², hence m̂_1, m̂_2 off by
+  +3 (ΔJ_b + ΔJ_h)/L_b², Ĵ_b off by -(1.5 ΔJ_b + 0.5 ΔJ_h) and Ĵ_h by -ΔJ_h.
+  |ΔJ| is bounded by the bench's bar tolerance times the bar inertia of the
+  mass at the top of its interval (the cross-term of the mass's own error).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from gantry_twin.models import GantryParameters
+
+from .fit import Z_95
+
+__all__ = ["EQ21_WEIGHTS", "METHOD_FACTOR", "eq21_bounds", "eq21_errors"]
+
+METHOD_FACTOR = 2.0
+"""The method-bias bound over the bias measured at the identified parameters."""
+
+EQ21_WEIGHTS: dict[str, tuple[str, float, float]] = {
+    "m_b": ("per_length", -6.0, -6.0),
+    "m_1": ("per_length", 3.0, 3.0),
+    "m_2": ("per_length", 3.0, 3.0),
+    "J_b": ("inertia", -1.5, -0.5),
+    "J_h": ("inertia", 0.0, -1.0),
+}
+"""Error of each eq. (21) parameter per ΔJ_b and per ΔJ_h (times 1/L_b² for the masses)."""
+
+
+def _weights(key: str, rail_spacing: float) -> tuple[float, float]:
+    kind, wb, wh = EQ21_WEIGHTS[key]
+    scale = 1.0 / rail_spacing**2 if kind == "per_length" else 1.0
+    return wb * scale, wh * scale
+
+
+def eq21_bounds(values: Mapping[str, float], spread: Mapping[str, float],
+                tolerance: tuple[float, float], rail_spacing: float, payload_length: float
+                ) -> dict[str, float]:
+    """Bias bound from the bar assumption of each eq. (21) parameter.
+
+    Args:
+      values: identified m_b and m_h, kg. spread: their other bias bounds plus 1.96
+        standard errors, kg (the cross-term). tolerance: |J/(m L²/12) - 1| allowed
+        for J_b and J_h. rail_spacing, payload_length: L_b and L_h, m.
+    """
+    dj_b = tolerance[0] * (values["m_b"] + spread["m_b"]) * rail_spacing**2 / 12.0
+    dj_h = tolerance[1] * (values["m_h"] + spread["m_h"]) * payload_length**2 / 12.0
+    out = {}
+    for key in EQ21_WEIGHTS:
+        wb, wh = _weights(key, rail_spacing)
+        out[key] = abs(wb) * dj_b + abs(wh) * dj_h
+    return out
+
+
+def eq21_errors(truth: GantryParameters) -> dict[str, float]:
+    """The signed error, relative, that eq. (21) alone gives each of its parameters on a
+    machine whose every measured quantity is perfect."""
+    dj_b = truth.J_b - truth.m_b * truth.L_b**2 / 12.0
+    dj_h = truth.J_h - truth.m_h * truth.L_h**2 / 12.0
+    out = {}
+    for key in EQ21_WEIGHTS:
+        wb, wh = _weights(key, truth.L_b)
+        out[key] = (wb * dj_b + wh * dj_h) / getattr(truth, key)
+    return out
+
+
+def interval_spread(bias: float, std_error: float) -> float:
+    """Half-width of an interval with ``bias`` and ``std_error``."""
+    return bias + Z_95 * std_error

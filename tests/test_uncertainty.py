@@ -1,0 +1,139 @@
+"""Uncertainty estimators on synthetic data with known values: the window jackknife's
+coverage under correlated noise, propagation through the ledger, the spectral test's
+level and power, and eq. (21)'s bias from the true bodies."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from gantry_twin.identification import least_squares
+from gantry_twin.identification.bias import eq21_errors
+from gantry_twin.identification.spectral import LEVEL, harmonic_p_value, strongest_peak
+from gantry_twin.identification.uncertainty import Ledger, jackknife_covariance, sensitivities
+from gantry_twin.models import TABLE_I
+
+WINDOWS, LENGTH, MASS = 12, 100, 20.0
+
+
+def _noise(rng: np.random.Generator, kind: str, n: int) -> np.ndarray:
+    """MA(1) with θ = -0.9 (differenced counts: sums telescope) or AR(1) with φ = 0.8."""
+    e = rng.normal(0.0, 1.0, n + 1)
+    if kind == "ma":
+        return e[1:] - 0.9 * e[:-1]
+    out = np.empty(n)
+    out[0] = e[0] / math.sqrt(1 - 0.64)
+    for k in range(1, n):
+        out[k] = 0.8 * out[k - 1] + e[k]
+    return out
+
+
+def _experiment(rng: np.random.Generator, kind: str) -> tuple[float, float, float]:
+    """An IV fit of a mass over WINDOWS windows of piecewise-constant instrument, noise in
+    each window independent of the others: (estimate, jackknife SE, i.i.d. SE)."""
+    instrument = np.repeat(rng.choice([-1.0, 1.0], WINDOWS) * rng.uniform(2.0, 8.0, WINDOWS),
+                           LENGTH)
+    groups = np.repeat(np.arange(WINDOWS), LENGTH)
+    accel = instrument + 0.05 * rng.normal(size=instrument.size)
+    force = MASS * accel + 3.0 + np.concatenate([_noise(rng, kind, LENGTH)
+                                                 for _ in range(WINDOWS)])
+
+    def fit(keep: np.ndarray) -> tuple[float, float]:
+        result = least_squares({"m": accel[keep], "offset": np.ones(keep.sum())}, force[keep],
+                               instruments={"m": instrument[keep]})
+        return result["m"], float(result.std_errors[0])
+
+    value, iid = fit(np.ones(groups.size, bool))
+    replicates = np.array([[fit(groups != g)[0]] for g in range(WINDOWS)])
+    return value, math.sqrt(jackknife_covariance(replicates)[0, 0]), iid
+
+
+@pytest.mark.parametrize("kind", ["ma", "ar"])
+def test_window_jackknife_covers_under_correlated_noise(kind: str) -> None:
+    rng = np.random.default_rng(7)
+    runs = np.array([_experiment(rng, kind) for _ in range(300)])
+    z = (runs[:, 0] - MASS) / runs[:, 1]
+    coverage = np.mean(np.abs(z) <= 1.96)
+    assert 0.9 <= coverage <= 0.99, coverage
+    # Over 12 windows z is t-like with about 10 degrees of freedom: std sqrt(10/8) = 1.12.
+    assert 0.85 <= np.std(z) <= 1.3
+    spread = np.std(runs[:, 0])
+    assert np.median(runs[:, 1]) == pytest.approx(spread, rel=0.2)
+    if kind == "ma":  # the i.i.d. formula overstates a telescoping noise's error several times
+        assert np.median(runs[:, 2]) > 3.0 * spread
+    else:  # and understates a positively correlated one
+        assert np.median(runs[:, 2]) < 0.5 * spread
+
+
+def test_jackknife_refuses_one_group() -> None:
+    with pytest.raises(ValueError, match="two groups"):
+        jackknife_covariance(np.zeros((1, 2)))
+
+
+def test_ledger_carries_earlier_uncertainty_into_later_values() -> None:
+    """k from a first experiment, then y = 2 + 3 k - data: SE(y) and Cov(y, k) come through,
+    and a derived ratio matches Monte Carlo."""
+    ledger = Ledger()
+    ledger.add({"k": 1.5}, np.array([[4e-4]]), {})
+    ledger.add({"y": 6.5}, np.array([[1e-4]]), {"y": {"k": 3.0}})
+    assert ledger.std_error("y") == pytest.approx(math.sqrt(1e-4 + 9 * 4e-4))
+    np.testing.assert_allclose(ledger.covariance(["k", "y"]),
+                               [[4e-4, 1.2e-3], [1.2e-3, 3.7e-3]])
+    ledger.derive("r", lambda y, k: y / k, ("y", "k"))
+    rng = np.random.default_rng(1)
+    k = 1.5 + 0.02 * rng.normal(size=200_000)
+    y = 6.5 + 3.0 * (k - 1.5) + 0.01 * rng.normal(size=k.size)
+    assert ledger.std_error("r") == pytest.approx(np.std(y / k), rel=0.05)
+
+
+def test_sensitivities_are_the_derivatives_of_a_fit() -> None:
+    def evaluate(known: dict[str, float]) -> dict[str, float]:
+        return {"a": 2.0 * known["k"] - known["j"], "b": 5.0}
+
+    known = {"k": 3.0, "j": 1.0}
+    out = sensitivities(evaluate, known, evaluate(known))
+    assert out["a"] == pytest.approx({"k": 2.0, "j": -1.0})
+    assert out["b"] == {}
+
+
+def _grid_noise(rng: np.random.Generator, n: int, coloured: bool) -> np.ndarray:
+    """White, or AR(1) with φ = 0.7 (a smooth spectrum falling 30 times to the band's end)."""
+    white = rng.normal(0.0, 0.05, n)
+    return scipy.signal.lfilter([1.0], [1.0, -0.7], white) if coloured else white
+
+
+@pytest.mark.parametrize("coloured", [False, True])
+def test_spectral_test_rejects_noise_at_its_level(coloured: bool) -> None:
+    rng = np.random.default_rng(11)
+    p = np.array([strongest_peak(_grid_noise(rng, 3600, coloured), 1e-4, 4e-4, 0.18).p_value
+                  for _ in range(300)])
+    assert np.mean(p < LEVEL) <= 0.01
+    assert np.mean(p < 0.1) <= 0.2  # the test's level holds away from the tail, too
+
+
+def test_spectral_test_keeps_a_true_harmonic_and_finds_its_period() -> None:
+    rng = np.random.default_rng(12)
+    q = np.arange(3600) * 1e-4
+    kept = []
+    for _ in range(50):
+        signal = 0.05 * np.sin(2 * math.pi * q / 0.024 + 1.0) + _grid_noise(rng, q.size, False)
+        peak = strongest_peak(signal, 1e-4, 4e-4, 0.18)
+        kept.append(peak.significant)
+        assert peak.period == pytest.approx(0.024, rel=5e-3)
+    assert all(kept)  # an amplitude equal to the noise's rms, over 15 periods
+    second = 0.05 * np.sin(2 * math.pi * q / 0.012) + _grid_noise(rng, q.size, False)
+    assert harmonic_p_value(second, 1e-4, 0.012) < LEVEL
+    assert harmonic_p_value(_grid_noise(rng, q.size, False), 1e-4, 0.012) > LEVEL
+
+
+def test_eq21_alone_gives_table_i_its_bar_errors() -> None:
+    """With every measured quantity perfect, eq. (21) alone: m_b +0.065 %, J_b -0.067 %,
+    m_1 -0.072 % (measured on the twin), J_h +5.2 % (Table I's J_h is 0.05, the bar 0.0526)."""
+    errors = eq21_errors(TABLE_I)
+    assert errors["m_b"] == pytest.approx(0.00065, abs=2e-5)
+    assert errors["J_b"] == pytest.approx(-0.00067, abs=2e-5)
+    assert errors["m_1"] == pytest.approx(-0.00072, abs=2e-5)
+    assert errors["J_h"] == pytest.approx(0.0521, abs=1e-3)
