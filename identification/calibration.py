@@ -1,7 +1,8 @@
 """Calibration of the campaign's uncertainty: coverage and z over seeds.
 
-:func:`campaign_case` runs what ``gantry-twin identify`` runs (maps first when
-realism is on, then the campaign with both passes) for one machine, realism
+:func:`campaign_case` runs what ``gantry-twin identify`` runs (the maps first when
+realism is on, then the campaign with both passes; not the friction dynamics, which
+only feed forward) for one machine, realism
 and seed, and returns a flat row: per reported value its identified value,
 standard error, bias bound, interval, true value, z and whether the interval
 covers the truth, and the maps found. :func:`summarise` turns rows over seeds
@@ -63,11 +64,14 @@ def campaign_bench(params: GantryParameters, realism: Realism, seed: int | None,
 
 def _maps(params: GantryParameters, realism: Realism, seed: int | None
           ) -> tuple[Any, dict[str, Any]]:
-    from .presliding import identify_compensation
+    """The detent and friction maps ``identify`` finds first (its friction dynamics only
+    feed forward, the campaign does not use them)."""
+    from .maps import identify_maps
 
     bench = Bench(GantryTwin(params, realism=realism, seed=seed), params.L_b, params.L_h,
                   drive=realism.drive)
-    return identify_compensation(bench)
+    fits = identify_maps(bench)
+    return fits.compensation, fits.as_json(realism)
 
 
 def _map_columns(document: dict[str, Any]) -> dict[str, Any]:
@@ -173,8 +177,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.machine)
     jobs = [(params, args.realism, s) for s in range(args.first_seed,
                                                       args.first_seed + args.seeds)]
+    rows = []
     with concurrent.futures.ProcessPoolExecutor(args.jobs) as pool:
-        rows = list(pool.map(_case, jobs))
+        for row in pool.map(_case, jobs):  # each row as it comes, so a long run keeps them
+            rows.append(row)
+            if args.json is not None:
+                with open(f"{args.json}.rows.jsonl", "a") as out:
+                    out.write(json.dumps(row) + "\n")
     summary = summarise(rows)
     print(markdown(summary))
     if args.json is not None:

@@ -252,5 +252,6 @@ def test_identification_with_encoder_noise_stays_within_3_percent(tmp_path: path
         # J_h: eq. (21) alone allows its 5.2 % (see the exact campaign's test).
         bound = row.get("eq21_allowance", 0.0) + 0.03 if key == "J_h" else 0.03
         assert abs(row["rel_error"]) < bound, key
-    # The noise shows in the standard errors: the exact campaign's m_1 std error is 0.02 kg.
-    assert rows["m_1"]["std_error"] > 0.05
+    # Each value carries its interval (noise and bias bound), m_1's narrower than the 3 %.
+    lo, hi = rows["m_1"]["interval_95"]
+    assert lo < rows["m_1"]["identified"] < hi and hi - lo < 0.03 * rows["m_1"]["true"]
