@@ -23,7 +23,7 @@ from gantry_twin.controllers import IndependentAxis
 from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.twin import simulate
 
-from .experiments import Bench, RunFaultError
+from .bench import Bench, RunFaultError
 from .signals import applied_force
 
 __all__ = ["AMPLITUDE_N", "LINES_HZ", "bristles"]
