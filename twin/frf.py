@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from gantry_twin.controllers.base import Controller
+from gantry_twin.controllers.feedforward import Feedforward
 from gantry_twin.controllers.profiles import s_curve_ramp
 from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.models.validation import check_fields
@@ -172,28 +173,6 @@ class FrfData:
         return 1.0 / self.sensitivity - 1.0
 
 
-class _Excited:
-    """The controller with the excitation added to its forces, tick by tick."""
-
-    def __init__(self, controller: Controller, motor_forces: np.ndarray) -> None:
-        self.name = controller.name
-        self.loops = controller.loops
-        self.design = controller.design
-        self._controller = controller
-        self._extra = motor_forces.tolist()
-        self._k = 0
-
-    def reset(self) -> None:
-        self._controller.reset()
-        self._k = 0
-
-    def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
-        f1, f2, fy = self._controller.update(ref, meas)
-        d1, d2, dy = self._extra[min(self._k, len(self._extra) - 1)]
-        self._k += 1
-        return f1 + d1, f2 + d2, fy + dy
-
-
 def _ramp(v: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return s_curve_ramp(v, _RAMP_S).sample(t)
 
@@ -257,7 +236,7 @@ def measure_frf(twin: GantryTwin, controller: Controller, y: float = 0.0,
     """
     length = twin.rail_spacing
     reference, channels, motors = _plan(excitation, y, control_rate_hz, length)
-    recording = simulate(twin, _Excited(controller, motors), reference,
+    recording = simulate(twin, Feedforward(controller, motors, "FRF excitation"), reference,
                          control_rate_hz=control_rate_hz, limits=DEFAULT_LIMITS)
     lines = excitation.lines()
     frequency = lines / excitation.period_s
