@@ -1,7 +1,8 @@
 """The ``gantry-twin`` command line.
 
 Exit codes: 0 success, 2 bad input (one line on stderr, no traceback),
-3 a run that faulted (it still writes what it recorded).
+3 a run that faulted (it still writes what it recorded), 4 a study not finished
+(cases not computed: rerun the same command), 130/143 interrupted.
 """
 
 from __future__ import annotations
@@ -162,6 +163,7 @@ def _parser() -> _Parser:
     parser = _Parser(prog="gantry-twin",
                      description="gantry-twin: a digital twin of a dual-drive gantry stage "
                                  "(exit codes: 0 done, 2 bad input, 3 a run faulted, "
+                                 f"{studies.EXIT_NOT_FINISHED} a study not finished, "
                                  "130/143 interrupted)")
     version = importlib.metadata.version("gantry-twin")
     parser.add_argument("--version", action="version", version=f"gantry-twin {version}")
