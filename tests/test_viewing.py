@@ -132,9 +132,10 @@ def test_demo_prints_both_tables_and_records_every_view(
 
 def test_unwritable_recording_path_exits_2(tmp_path: pathlib.Path,
                                            capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "no").write_text("a file, not a folder")
     assert main(["run", "p2p-sync", "--rrd", str(tmp_path / "no" / "x.rrd")]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "cannot write" in err
+    assert err.count("\n") == 1 and "is not a folder" in err
 
 
 def test_report_writes_the_figures_and_the_index(tmp_path: pathlib.Path) -> None:
