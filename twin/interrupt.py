@@ -177,15 +177,20 @@ class ControllerTimeout(BaseException):
     BaseException: no ``except Exception`` in the controller's code swallows it)."""
 
 
-def stall_probe(counter: list[int], limit: float, describe: Callable[[int], str]) -> Probe:
+def stall_probe(counter: list[int], limit: float, describe: Callable[[int], str],
+                from_start: bool = True) -> Probe:
     """A watchdog probe: :class:`ControllerTimeout` when ``counter[0]`` (calls or ticks
     done, advanced by the watched code) stays put more than ``limit`` s of wall time;
-    ``describe(counter[0])`` says what is stuck. No cost to the watched code."""
+    ``describe(counter[0])`` says what is stuck. No cost to the watched code.
+
+    ``from_start`` False: while ``counter[0]`` is 0 nothing of the controller has
+    started (a counter advanced as each call begins), so the setup before its first
+    call (python-control's import, a linear model) is not the controller's time."""
     seen = [-1, time.monotonic(), time.monotonic()]  # count, since, last call
 
     def probe(now: float) -> None:
-        if now - seen[2] > 4 * WATCHDOG_PERIOD_S:
-            seen[1] = now  # the process was stopped or starved, not the controller
+        if now - seen[2] > 4 * WATCHDOG_PERIOD_S or (not from_start and counter[0] == 0):
+            seen[1] = now  # starved or stopped, or not the controller's time yet
         seen[2] = now
         if counter[0] != seen[0]:
             seen[0], seen[1] = counter[0], now

@@ -206,7 +206,8 @@ def _predicted_crossovers(controller: Controller, believed: GantryParameters, dt
     counted = _Counted(controller)
     limit = interrupt.tick_timeout_s()
     watch = contextlib.nullcontext() if limit is None else interrupt.watching(
-        interrupt.stall_probe(counted.calls, limit, lambda k: f"offline call {k}"))
+        interrupt.stall_probe(counted.calls, limit, lambda k: f"offline call {k}",
+                             from_start=False))
     try:
         with watch:
             return crossovers(counted, believed, dt, y)  # type: ignore[arg-type]
