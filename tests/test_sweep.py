@@ -172,15 +172,20 @@ def test_a_study_over_the_maximum_is_refused_from_its_lists(
     assert err.count("\n") == 1 and f"{count} cases" in err and str(MAX_CASES) in err
 
 
-def test_the_largest_study_is_read_at_once_in_little_memory(tmp_path: pathlib.Path) -> None:
-    path = _study(tmp_path, f'''name = "largest"
+def _largest(folder: pathlib.Path, model: str) -> pathlib.Path:
+    """The largest allowed study: MAX_CASES sampled cases of p2p-sync, errors ``model``."""
+    return _study(folder, f'''name = "largest"
 scenarios = ["p2p-sync"]
 controllers = ["independent"]
 [sample]
 n = {MAX_CASES}
 seed = 3
-model = {{ m_h = [-0.3, 0.3], m_b = [-0.1, 0.1] }}
+model = {{ {model} }}
 ''')
+
+
+def test_the_largest_study_is_read_at_once_in_little_memory(tmp_path: pathlib.Path) -> None:
+    path = _largest(tmp_path, "m_h = [-0.3, 0.3], m_b = [-0.1, 0.1]")
     tracemalloc.start()
     try:
         study = load_study(path)
@@ -199,14 +204,7 @@ def test_the_largest_study_starts_at_once_and_stops_on_sigterm(tmp_path: pathlib
     import os
     import signal
 
-    path = _study(tmp_path, f'''name = "largest"
-scenarios = ["p2p-sync"]
-controllers = ["independent"]
-[sample]
-n = {MAX_CASES}
-seed = 3
-model = {{ m_h = [-0.3, 0.3] }}
-''')
+    path = _largest(tmp_path, "m_h = [-0.3, 0.3]")
     out = tmp_path / "out"
     command = [sys.executable, "-m", "gantry_twin.twin.app.cli", "sweep", str(path), "--out",
                str(out), "--workers", "1"]
