@@ -23,22 +23,25 @@ delay and force-loop time constant: F_ff + lead dF_ff/dt.
 from __future__ import annotations
 
 import dataclasses
-import math
 import pathlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from gantry_twin.models import GantryParameters
+from gantry_twin.models.laws import coulomb_friction, detent_force, friction_ripple
+from gantry_twin.models.realism import LuGre
 from gantry_twin.models.validation import NON_NEGATIVE, POSITIVE, check_number, read_toml
 
 from .base import Controller
-from .kit import coulomb
 
-__all__ = ["AXES", "Compensated", "Compensation", "CompensationFileError", "DetentMap",
-           "FrictionDynamics", "FrictionMap", "load_compensation", "save_compensation"]
+__all__ = ["AXES", "LUGRE_KEYS", "Compensated", "Compensation", "CompensationFileError",
+           "DetentMap", "FrictionMap", "load_compensation", "lugre_table", "save_compensation"]
 
 AXES = ("X1", "X2", "Y")
-_TWO_PI = 2.0 * math.pi
+LUGRE_KEYS = {"static_ratio": "static_ratio", "stribeck_m_s": "stribeck_velocity",
+              "stiffness_N_m": "bristle_stiffness", "damping_N_s_m": "bristle_damping"}
+"""A compensation file's ``[lugre.AXIS]`` keys (the unit in each name) and the
+:class:`~gantry_twin.models.realism.LuGre` fields they set."""
 
 
 class CompensationFileError(ValueError):
@@ -66,10 +69,9 @@ class DetentMap:
             check_number(key, getattr(self, key))
 
     def force(self, q: float) -> float:
-        """The detent force at position ``q`` (m), N."""
-        angle = _TWO_PI * q / self.pitch_m
-        return (self.amplitude_N * math.sin(angle + self.phase_rad)
-                + self.amplitude2_N * math.sin(2.0 * angle + self.phase2_rad))
+        """The detent force at position ``q`` (m, or an array of positions), N."""
+        return detent_force(q, self.pitch_m, self.amplitude_N, self.phase_rad,
+                            self.amplitude2_N, self.phase2_rad)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,47 +89,27 @@ class FrictionMap:
             raise ValueError(f"'amplitude' must be within (-1, 1), got {self.amplitude!r}")
 
     def factor(self, q: float) -> float:
-        """c(q)/c at position ``q`` (m)."""
-        return 1.0 + self.amplitude * math.sin(_TWO_PI * q / self.wavelength_m + self.phase_rad)
+        """c(q)/c at position ``q`` (m, or an array of positions)."""
+        return friction_ripple(q, self.amplitude, self.wavelength_m, self.phase_rad)
 
 
-@dataclasses.dataclass(frozen=True)
-class FrictionDynamics:
-    """LuGre friction of one axis: dz/dt = v - sigma0 |v| z / g(v),
-    g(v) = c_c (1 + (static_ratio - 1) exp(-(v / stribeck)^2)), F = sigma0 z + sigma1 dz/dt.
+def lugre_table(model: LuGre) -> dict[str, float]:
+    """``model`` as a compensation file's ``[lugre.AXIS]`` table (:data:`LUGRE_KEYS`)."""
+    return {key: getattr(model, field) for key, field in LUGRE_KEYS.items()}
+
+
+def _lugre(**keys: Any) -> LuGre:
+    """The LuGre model of a ``[lugre.AXIS]`` table; ``ValueError`` naming the file's key.
 
     c_c is what the controller believes (Table I's or the identified value): the
     feedforward then replaces its Coulomb term with the same level, reshaped.
-
-    Attributes:
-      static_ratio: break-away over Coulomb force, 1.
-      stribeck_m_s: Stribeck velocity, m/s. stiffness_N_m: sigma0, N/m.
-      damping_N_s_m: sigma1, N s/m.
     """
-
-    static_ratio: float
-    stribeck_m_s: float
-    stiffness_N_m: float
-    damping_N_s_m: float
-
-    def __post_init__(self) -> None:
-        for key in ("stribeck_m_s", "stiffness_N_m"):
-            check_number(key, getattr(self, key), POSITIVE)
-        check_number("damping_N_s_m", self.damping_N_s_m, NON_NEGATIVE)
-        if not check_number("static_ratio", self.static_ratio) >= 1.0:
-            raise ValueError(f"'static_ratio' must be >= 1, got {self.static_ratio!r}")
-
-    def level(self, coulomb: float, v: float) -> float:
-        """g(v) for the Coulomb force ``coulomb``, N."""
-        return coulomb * (1.0 + (self.static_ratio - 1.0)
-                          * math.exp(-(v / self.stribeck_m_s) ** 2))
-
-    def advance(self, z: float, dq: float, g: float) -> float:
-        """The bristle state after a displacement ``dq`` (m) at level ``g``: exact for g held."""
-        if dq == 0.0:
-            return z
-        steady = math.copysign(g / self.stiffness_N_m, dq)
-        return steady + (z - steady) * math.exp(-self.stiffness_N_m * abs(dq) / g)
+    for key in ("stribeck_m_s", "stiffness_N_m"):
+        check_number(key, keys[key], POSITIVE)
+    check_number("damping_N_s_m", keys["damping_N_s_m"], NON_NEGATIVE)
+    if not check_number("static_ratio", keys["static_ratio"]) >= 1.0:
+        raise ValueError(f"'static_ratio' must be >= 1, got {keys['static_ratio']!r}")
+    return LuGre(**{LUGRE_KEYS[key]: value for key, value in keys.items()})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -137,8 +119,7 @@ class Compensation:
     cogging: tuple[DetentMap | None, DetentMap | None, DetentMap | None] = (None, None, None)
     friction: tuple[FrictionMap | None, FrictionMap | None, FrictionMap | None] = (
         None, None, None)
-    lugre: tuple[FrictionDynamics | None, FrictionDynamics | None,
-                 FrictionDynamics | None] = (None, None, None)
+    lugre: tuple[LuGre | None, LuGre | None, LuGre | None] = (None, None, None)
     lead_s: float = 0.0
 
     def __post_init__(self) -> None:
@@ -150,8 +131,9 @@ class Compensation:
         out: dict[str, Any] = {
             kind: {axis: dataclasses.asdict(m) for axis, m in zip(AXES, maps, strict=True)
                    if m is not None}
-            for kind, maps in (("cogging", self.cogging), ("friction", self.friction),
-                               ("lugre", self.lugre))}
+            for kind, maps in (("cogging", self.cogging), ("friction", self.friction))}
+        out["lugre"] = {axis: lugre_table(m) for axis, m in zip(AXES, self.lugre, strict=True)
+                        if m is not None}
         out["drive"] = {"lead_s": self.lead_s}
         return out
 
@@ -203,7 +185,7 @@ class Compensated:
             if detent is not None:
                 forces[i] -= detent.force(q)
             if ripple is not None:
-                forces[i] += (factor - 1.0) * (coulomb(self._coulomb[i], v)
+                forces[i] += (factor - 1.0) * (coulomb_friction(self._coulomb[i], v)
                                                + self._viscous[i] * v)
             if self._lugre[i] is not None:
                 forces[i] += self._bristles(i, v + 0.5 * ref[6 + i] * self._dt, factor)
@@ -219,9 +201,7 @@ class Compensated:
         z0 = self._z[i]
         z1 = model.advance(z0, v * self._dt, model.level(coulomb_i, v))
         self._z[i] = z1
-        friction = (model.stiffness_N_m * 0.5 * (z0 + z1)
-                    + model.damping_N_s_m * (z1 - z0) / self._dt)
-        return friction - coulomb(coulomb_i, v)
+        return model.mean_force(z0, z1, self._dt) - coulomb_friction(coulomb_i, v)
 
 
 def _describe(compensation: Compensation) -> str:
@@ -278,6 +258,11 @@ def load_compensation(path: str | pathlib.Path) -> Compensation:
         raise CompensationFileError(f"{path}: {error}") from None
 
 
+_KINDS: dict[str, Callable[..., Any]] = {"cogging": DetentMap, "friction": FrictionMap,
+                                        "lugre": _lugre}
+"""What a ``[kind.AXIS]`` table is read as."""
+
+
 def _parse(values: Mapping[str, Any]) -> Compensation:
     unknown = set(values) - {"cogging", "friction", "lugre", "drive"}
     if unknown:
@@ -285,7 +270,6 @@ def _parse(values: Mapping[str, Any]) -> Compensation:
                          "(known: cogging, friction, lugre, drive)")
     out: dict[str, list[Any]] = {"cogging": [None] * 3, "friction": [None] * 3,
                                  "lugre": [None] * 3}
-    kinds = {"cogging": DetentMap, "friction": FrictionMap, "lugre": FrictionDynamics}
     drive = values.get("drive", {})
     if not isinstance(drive, dict) or set(drive) - {"lead_s"}:
         raise ValueError("[drive] holds one key, 'lead_s'")
@@ -299,9 +283,7 @@ def _parse(values: Mapping[str, Any]) -> Compensation:
                 raise ValueError(f"[{kind}] unknown axis '{axis}' (known: {', '.join(AXES)})")
             if not isinstance(keys, dict):
                 raise ValueError(f"[{kind}.{axis}] must be a table")
-            fields = [f.name for f in dataclasses.fields(kinds[kind])]
-            required = [f.name for f in dataclasses.fields(kinds[kind])
-                        if f.default is dataclasses.MISSING]
+            fields, required = _keys(kind)
             unknown_keys = sorted(set(keys) - set(fields))
             if unknown_keys:
                 raise ValueError(f"[{kind}.{axis}] unknown key '{unknown_keys[0]}' "
@@ -310,8 +292,17 @@ def _parse(values: Mapping[str, Any]) -> Compensation:
             if missing:
                 raise ValueError(f"[{kind}.{axis}] missing key '{missing[0]}'")
             try:
-                out[kind][AXES.index(axis)] = kinds[kind](**keys)
+                out[kind][AXES.index(axis)] = _KINDS[kind](**keys)
             except ValueError as error:
                 raise ValueError(f"[{kind}.{axis}] {error}") from None
     return Compensation(tuple(out["cogging"]), tuple(out["friction"]),  # type: ignore[arg-type]
                         tuple(out["lugre"]), drive.get("lead_s", 0.0))  # type: ignore[arg-type]
+
+
+def _keys(kind: str) -> tuple[list[str], list[str]]:
+    """The keys of a ``[kind.AXIS]`` table, and those it must hold."""
+    if kind == "lugre":
+        return list(LUGRE_KEYS), list(LUGRE_KEYS)
+    fields = dataclasses.fields(_KINDS[kind])  # type: ignore[arg-type]
+    return ([f.name for f in fields],
+            [f.name for f in fields if f.default is dataclasses.MISSING])

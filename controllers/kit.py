@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 from gantry_twin.models import GantryParameters, ModalModel
+from gantry_twin.models.laws import coulomb_friction as coulomb  # the controllers' name for it
 from gantry_twin.models.validation import check_fields
 
 from .pid import NO_FEEDBACK, PID, PIDGains
@@ -134,15 +135,6 @@ class Meas(NamedTuple):
     vx1: float
     vx2: float
     vy: float
-
-
-def coulomb(force: float, velocity: float) -> float:
-    """Coulomb friction ``force`` (N) opposing a motion at ``velocity``: c_c sign(v)."""
-    if velocity > 0.0:
-        return force
-    if velocity < 0.0:
-        return -force
-    return 0.0
 
 
 def common_yaw(a1: float, a2: float, inv_length: float) -> tuple[float, float]:

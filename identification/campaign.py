@@ -17,6 +17,7 @@ from collections.abc import Callable
 import numpy as np
 
 from gantry_twin.models import GantryParameters
+from gantry_twin.models.laws import m22
 from gantry_twin.twin import GantryTwin, interrupt
 
 from .bench import Bench
@@ -154,7 +155,7 @@ def method_bias(bench: Bench, identified: GantryParameters) -> dict[str, float]:
 def _value(p: GantryParameters, key: str) -> float:
     sums = {"k_b": p.k_b1 + p.k_b2, "c_b": p.c_b1 + p.c_b2, "M": p.total_mass,
             "m_1-m_2": p.m_1 - p.m_2,
-            "J_theta": p.J_b + p.J_h + (p.m_1 + p.m_2) * p.L_b**2 / 4 + p.m_h * p.d**2}
+            "J_theta": m22(p, 0.0)}  # eq. (20): M22 at Y = 0
     return sums[key] if key in sums else float(getattr(p, key))
 
 

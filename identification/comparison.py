@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from gantry_twin.models import GantryParameters
+from gantry_twin.models.laws import m22
 
 from .bias import eq21_errors, interval_spread
 from .campaign import SPLITS, Campaign
@@ -22,7 +23,7 @@ def true_values(p: GantryParameters) -> dict[str, float]:
     return {**{key: float(getattr(p, key)) for key in GantryParameters.symbols()},
             "k_b": p.k_b1 + p.k_b2, "c_b": p.c_b1 + p.c_b2, "M": p.total_mass,
             "m_1-m_2": p.m_1 - p.m_2,
-            "J_theta": p.J_b + p.J_h + (p.m_1 + p.m_2) * p.L_b**2 / 4 + p.m_h * p.d**2}
+            "J_theta": m22(p, 0.0)}  # eq. (20): M22 at Y = 0
 
 
 def estimate_row(estimate: Estimate) -> dict[str, Any]:

@@ -23,20 +23,20 @@ at a time (the jackknife of ``uncertainty``) and with each known value nudged
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 import scipy.signal
 
+from gantry_twin.models.laws import coulomb_friction, coulomb_sign
 from gantry_twin.twin import Recording
 
 from . import excitations
 from .bench import Bench, RunFaultError, SaturationError
 from .fit import Estimate, Fit, least_squares
 from .program import Program
-from .signals import Signals, coulomb_sign
+from .signals import STANDSTILL_M_S, Signals
 from .windows import oscillation_columns, phases, ringing_frequency
 from .windows import rows as _rows
 
@@ -113,15 +113,16 @@ def _ripple(bench: Bench, signals: Signals, axis: int) -> np.ndarray:
     q = signals.position[:, axis]
     if maps is None:
         return np.ones_like(q)
-    return 1.0 + maps.amplitude * np.sin(2.0 * math.pi * q / maps.wavelength_m + maps.phase_rad)
+    return maps.factor(q)
 
 
 def _friction(signals: Signals, known: Known, axis: int, bench: Bench) -> np.ndarray:
     """c_c sign(v) + c_g v of axis 0 (X1), 1 (X2) or 2 (Y) with the known values, times the
-    mapped friction ripple."""
+    mapped friction ripple; sign(v) is 0 below the sliding band."""
     coulomb, viscous = (("c_c1", "c_g1"), ("c_c2", "c_g2"), ("c_cy", "c_y"))[axis]
     v = signals.velocity[:, axis]
-    return _ripple(bench, signals, axis) * (known[coulomb] * coulomb_sign(v) + known[viscous] * v)
+    return _ripple(bench, signals, axis) * (coulomb_friction(known[coulomb], v, STANDSTILL_M_S)
+                                            + known[viscous] * v)
 
 
 def _yaw_residual(signals: Signals, known: Known, bench: Bench, inertia: float = 0.0
@@ -141,7 +142,7 @@ def _y_velocities(bench: Bench, program: Program, signals: Signals, known: Known
                  pitch=_pitch(bench, 2), drop=sel.drop, lag=bench.lag)
     v = signals.velocity[rows, 2]
     ripple = _ripple(bench, signals, 2)[rows]
-    fit = least_squares({"c_cy": ripple * np.sign(v), "c_y": ripple * v},
+    fit = least_squares({"c_cy": ripple * coulomb_sign(v), "c_y": ripple * v},
                         signals.force[rows, 2], plot="c_y")
     return {"Fy": fit}, {"c_cy": fit["c_cy"], "c_y": fit["c_y"]}
 
@@ -156,7 +157,7 @@ def _x_velocities(bench: Bench, program: Program, signals: Signals, known: Known
                      pitch=_pitch(bench, axis), drop=sel.drop, lag=bench.lag)
         v = signals.velocity[rows, axis]
         ripple = _ripple(bench, signals, axis)[rows]
-        columns = {coulomb: ripple * np.sign(v), viscous: ripple * v}
+        columns = {coulomb: ripple * coulomb_sign(v), viscous: ripple * v}
         if axis not in sel.memo:
             first = least_squares(columns, signals.force[rows, axis], plot=viscous)
             sel.memo[axis] = ringing_frequency(signals.time[rows], first.target - first.prediction)
@@ -193,7 +194,7 @@ def _yaw_rates(bench: Bench, program: Program, signals: Signals, known: Known,
     # The carriages' Coulomb friction (L_b/2)(c_c1 + c_c2) sign(Θ̇) is 13 N m: a 1 % error in
     # the c_c identified before would read as 3 % of c_b over these yaw rates unless fitted.
     fit = least_squares({"c_b": signals.omega[rows], "offset": np.ones(len(rows)),
-                         "coulomb": np.sign(signals.set_velocity[rows, 0])}, target)
+                         "coulomb": coulomb_sign(signals.set_velocity[rows, 0])}, target)
     return {"torque": fit}, {"c_b": fit["c_b"]}
 
 

@@ -10,7 +10,7 @@ PID loops, resting between moves; on 1 ms intervals the commanded force (the
 drives' lag undone, the mapped detent force added back) less the inertia
 force (the low-passed encoder's acceleration: where the axis sticks it is not
 the set-point's) is what friction took. The LuGre law of
-:class:`~gantry_twin.controllers.compensation.FrictionDynamics` is run along
+:class:`~gantry_twin.models.realism.LuGre` is run along
 the encoder's displacements (low-passed) and c_c, the static ratio and the
 Stribeck velocity (c_g tied to c_c by the maps' traverse friction) are fitted
 to that force by nonlinear least squares, per axis; the bristles' stiffness
@@ -23,15 +23,15 @@ what the controller believes, which the campaign identifies more closely.
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import numpy as np
 import scipy.signal
 from scipy.optimize import least_squares
 
-from gantry_twin.controllers.compensation import AXES, Compensation, FrictionDynamics
+from gantry_twin.controllers.compensation import AXES, Compensation, lugre_table
 from gantry_twin.controllers.kit import axis_masses
+from gantry_twin.models.realism import LuGre
 
 from .experiments import Bench
 from .maps import MAP_SPEED_M_S, identify_maps
@@ -69,14 +69,14 @@ def _predict(x: np.ndarray, dq: np.ndarray, dt: float, factor: np.ndarray, level
     coulomb, ratio, stribeck = x
     stiffness, damping = bristles
     viscous = (level - coulomb) / MAP_SPEED_M_S
-    model = FrictionDynamics(max(ratio, 1.0), stribeck, stiffness, max(damping, 0.0))
+    model = LuGre(static_ratio=max(ratio, 1.0), stribeck_velocity=stribeck,
+                  bristle_stiffness=stiffness, bristle_damping=max(damping, 0.0))
     out = np.empty(len(dq))
     z = 0.0
     for k, step in enumerate(dq.tolist()):
         v = step / dt
         z1 = model.advance(z, step, factor[k] * model.level(coulomb, v))
-        out[k] = factor[k] * (stiffness * 0.5 * (z + z1) + damping * (z1 - z) / dt
-                              + viscous * v)
+        out[k] = factor[k] * (model.mean_force(z, z1, dt) + viscous * v)
         z = z1
     return out
 
@@ -90,19 +90,18 @@ def _acceleration(smooth: np.ndarray, edges: np.ndarray, rate_hz: float) -> np.n
 
 
 def _fit(dq: np.ndarray, force: np.ndarray, dt: float, factor: np.ndarray,
-         level: float, bristles: tuple[float, float]) -> FrictionDynamics:
+         level: float, bristles: tuple[float, float]) -> LuGre:
     start = np.array([0.9 * level, 1.2, 2e-3])
     lower = [0.5 * level, 1.0, 1e-5]
     upper = [level, 3.0, 0.1]
     fit = least_squares(lambda x: _predict(x, dq, dt, factor, level, bristles) - force, start,
                         bounds=(lower, upper), x_scale=start)
     _, ratio, stribeck = fit.x  # c_c: the campaign identifies it better
-    return FrictionDynamics(static_ratio=float(max(ratio, 1.0)),
-                            stribeck_m_s=float(stribeck), stiffness_N_m=bristles[0],
-                            damping_N_s_m=max(bristles[1], 0.0))
+    return LuGre(static_ratio=float(max(ratio, 1.0)), stribeck_velocity=float(stribeck),
+                 bristle_stiffness=bristles[0], bristle_damping=max(bristles[1], 0.0))
 
 
-Found = tuple[FrictionDynamics | None, FrictionDynamics | None, FrictionDynamics | None]
+Found = tuple[LuGre | None, LuGre | None, LuGre | None]
 
 
 def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float]) -> Found:
@@ -115,7 +114,7 @@ def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float])
         the friction) and its drives' settings.
       levels: the maps' mean traverse friction per axis, c_c + c_g v at MAP_SPEED_M_S, N.
     """
-    found: list[FrictionDynamics | None] = []
+    found: list[LuGre | None] = []
     masses = axis_masses(bench.prior)
     dt = _INTERVAL / bench.rate_hz
     for axes in ((0, 1), (2,)):
@@ -135,9 +134,7 @@ def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float])
             dq = np.diff(edges[:, i])
             ripple = None if bench.compensation is None else bench.compensation.friction[i]
             factor = (np.ones(len(dq)) if ripple is None
-                      else 1.0 + ripple.amplitude * np.sin(
-                          2.0 * math.pi * signals.position[:, i] / ripple.wavelength_m
-                          + ripple.phase_rad))
+                      else ripple.factor(signals.position[:, i]))
             target = signals.force[:, i] - masses[i] * _acceleration(smooth[:, i], edges[:, i],
                                                                      bench.rate_hz)
             found.append(_fit(dq, target, dt, factor, levels[i], spring))
@@ -159,15 +156,11 @@ def identify_compensation(bench: Bench) -> tuple[Compensation, dict[str, Any]]:
     compensation = dataclasses.replace(fits.compensation, lugre=lugre, lead_s=lead)
     realism = bench.twin.realism
     document = fits.as_json(realism)
-    document["lugre"] = {axis: dataclasses.asdict(model)
+    document["lugre"] = {axis: lugre_table(model)
                          for axis, model in zip(AXES, lugre, strict=True) if model is not None}
     truth = realism.lugre
     if truth is not None:
         for axis in document["lugre"]:
-            document["lugre"][axis]["true"] = {
-                "static_ratio": truth.static_ratio,
-                "stribeck_m_s": truth.stribeck_velocity,
-                "stiffness_N_m": truth.bristle_stiffness,
-                "damping_N_s_m": truth.bristle_damping}
+            document["lugre"][axis]["true"] = lugre_table(truth)
     document["drive"] = {"lead_s": lead}
     return compensation, document

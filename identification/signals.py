@@ -17,15 +17,11 @@ import scipy.signal
 from gantry_twin.models.realism import Drive
 from gantry_twin.twin import Recording
 
-__all__ = ["Signals", "applied_force", "coulomb_sign"]
+__all__ = ["STANDSTILL_M_S", "Signals", "applied_force"]
 
 STANDSTILL_M_S = 5e-3
-"""Below this speed an axis counts as not sliding: its Coulomb friction is not c_c sign(v)."""
-
-
-def coulomb_sign(velocity: np.ndarray) -> np.ndarray:
-    """sign(v), 0 within +-STANDSTILL_M_S where friction is not the sliding law."""
-    return np.where(np.abs(velocity) < STANDSTILL_M_S, 0.0, np.sign(velocity))
+"""Below this speed an axis counts as not sliding: its Coulomb friction is not c_c sign(v)
+(the estimators' dead band of ``models.laws.coulomb_friction``)."""
 
 
 def applied_force(command: np.ndarray, drive: Drive, dt: float) -> np.ndarray:

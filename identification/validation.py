@@ -8,9 +8,8 @@ import numpy as np
 
 from gantry_twin.controllers import make_controller
 from gantry_twin.models import GantryParameters
+from gantry_twin.models.simplified import SimplifiedRun, simulate_simplified
 from gantry_twin.twin import GantryTwin, Recording, get_scenario, simulate
-
-from .simplified import SimplifiedRun, simulate_simplified
 
 __all__ = ["SIGNALS", "validate_model"]
 

@@ -87,9 +87,7 @@ def without_detent(recording: Recording, compensation: Compensation) -> Recordin
     middle[:-1] = 0.5 * (recording.position[1:] + recording.position[:-1])
     for i, detent in enumerate(compensation.cogging):
         if detent is not None:
-            angle = 2.0 * math.pi * middle[:, i] / detent.pitch_m
-            force[:, i] += (detent.amplitude_N * np.sin(angle + detent.phase_rad)
-                            + detent.amplitude2_N * np.sin(2.0 * angle + detent.phase2_rad))
+            force[:, i] += detent.force(middle[:, i])
     return dataclasses.replace(recording, force=force)
 
 

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from .laws import coulomb_friction, m12, m22
 from .parameters import GantryParameters
 
 __all__ = [
@@ -27,7 +28,8 @@ __all__ = [
 
 
 def mass_matrix(p: GantryParameters, y: float) -> np.ndarray:
-    """3x3 inertia matrix in (X, Θ, Y) at Θ = 0: eq. (12) plus M23 = -m_h d.
+    """3x3 inertia matrix in (X, Θ, Y) at Θ = 0: eq. (12) (M12, M22 of ``laws``) plus
+    M23 = -m_h d.
 
     Args:
       p: parameter set.
@@ -36,13 +38,12 @@ def mass_matrix(p: GantryParameters, y: float) -> np.ndarray:
     Returns:
       M in kg, kg m and kg m^2 entries, symmetric.
     """
-    m12 = (p.m_1 - p.m_2) * p.L_b / 2.0 - p.m_h * y
-    m22 = p.J_b + p.J_h + (p.m_1 + p.m_2) * p.L_b**2 / 4.0 + p.m_h * (p.d**2 + y**2)
+    coupling = m12(p, y)
     m23 = -p.m_h * p.d
     return np.array(
         [
-            [p.total_mass, m12, 0.0],
-            [m12, m22, m23],
+            [p.total_mass, coupling, 0.0],
+            [coupling, m22(p, y), m23],
             [0.0, m23, p.m_h],
         ]
     )
@@ -70,11 +71,12 @@ def bearing_m23(p: GantryParameters, theta: float) -> float:
 class ModalModel:
     """The payload-dependent modal quantities of eqs. (28)-(29) and (33), as plain floats.
 
-    Controllers evaluate these every tick, so the constants are computed once.
+    Controllers evaluate these every tick, so the constants are computed once:
+    M12(Y) = M12(0) - m_h Y and M22(Y) = M22(0) + m_h Y² (eq. 12, ``laws.m12``, ``laws.m22``).
 
     Attributes:
       total_mass: M = m_1 + m_2 + m_b + m_h, kg.
-      unbalance: (m_1 - m_2) L_b / 2, kg m.
+      unbalance: M12 at Y = 0, (m_1 - m_2) L_b / 2, kg m.
       payload_mass: m_h, kg.
       inertia_fixed: J_b + J_h + (m_1 + m_2) L_b²/4 + m_h d², kg m² (M22 less m_h Y²).
     """
@@ -87,10 +89,8 @@ class ModalModel:
     @classmethod
     def of(cls, p: GantryParameters) -> ModalModel:
         """The modal model of the parameter set ``p``."""
-        return cls(total_mass=p.total_mass, unbalance=(p.m_1 - p.m_2) * p.L_b / 2.0,
-                   payload_mass=p.m_h,
-                   inertia_fixed=p.J_b + p.J_h + (p.m_1 + p.m_2) * p.L_b**2 / 4.0
-                   + p.m_h * p.d**2)
+        return cls(total_mass=p.total_mass, unbalance=m12(p, 0.0), payload_mass=p.m_h,
+                   inertia_fixed=m22(p, 0.0))
 
     def phi12(self, y: float) -> float:
         """φ12 = -M12/M11 = [m_h Y - (m_1 - m_2) L_b/2] / M (eq. 29 corrected), m."""
@@ -119,5 +119,4 @@ def yaw_natural_frequency(p: GantryParameters, y: float) -> float:
 
 def coulomb_viscous_force(coulomb: float, viscous: float, velocity: float) -> float:
     """Friction force c_c sign(v) + c_g v that an axis must overcome, N."""
-    sliding = math.copysign(coulomb, velocity) if velocity != 0.0 else 0.0
-    return sliding + viscous * velocity
+    return coulomb_friction(coulomb, velocity) + viscous * velocity

@@ -12,6 +12,7 @@ import pathlib
 from collections.abc import Mapping
 from typing import Any
 
+from .laws import m12, m22
 from .validation import FINITE, NON_NEGATIVE, POSITIVE, check_keys, check_number, read_toml
 
 __all__ = [
@@ -78,10 +79,9 @@ def _check_plausible(p: Any) -> None:
                              "(0.01 to 100 times m L^2/12, eq. 21)")
     total = p.m_1 + p.m_2 + p.m_b + p.m_h
     for y in (-p.L_b / 2.0, 0.0, p.L_b / 2.0):
-        m12 = (p.m_1 - p.m_2) * p.L_b / 2.0 - p.m_h * y
-        m22 = p.J_b + p.J_h + (p.m_1 + p.m_2) * p.L_b**2 / 4.0 + p.m_h * (p.d**2 + y * y)
+        coupling, inertia = m12(p, y), m22(p, y)
         # The (X, Θ) block's determinant over its diagonal: 1 - M12²/(M11 M22) > 0 with margin.
-        if 1.0 - m12 * m12 / (total * m22) < 1e-6:
+        if 1.0 - coupling * coupling / (total * inertia) < 1e-6:
             raise ValueError(f"parameters give a mass matrix that is not positive definite at "
                              f"Y = {y:.3g} m (check the masses, J_b, J_h and d)")
 

@@ -23,6 +23,9 @@ import pathlib
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
+from .laws import Value, detent_force, friction_ripple
 from .validation import NON_NEGATIVE, POSITIVE, check_keys, check_number, read_toml
 
 __all__ = [
@@ -112,6 +115,10 @@ class Cogging:
     def __post_init__(self) -> None:
         _checked(self, {"pitch": POSITIVE}, {"amplitude": NON_NEGATIVE, "phase": "finite"})
 
+    def force(self, axis: int, q: float) -> float:
+        """Detent force on axis ``axis`` (0, 1, 2: X1, X2, Y) at its joint position ``q`` (m), N."""
+        return detent_force(q, self.pitch, self.amplitude[axis], self.phase[axis])
+
 
 @dataclasses.dataclass(frozen=True)
 class FrictionVariation:
@@ -137,13 +144,13 @@ class FrictionVariation:
 
     def factor(self, axis: int, q: float) -> float:
         """c(q) / c of axis ``axis`` (0, 1, 2: X1, X2, Y) at its joint position ``q`` (m)."""
-        return 1.0 + self.amplitude * math.sin(2.0 * math.pi * q / self.wavelength
-                                               + self.phase[axis])
+        return friction_ripple(q, self.amplitude, self.wavelength, self.phase[axis])
 
 
 @dataclasses.dataclass(frozen=True)
 class LuGre:
-    """The LuGre friction model (Canudas de Wit, Olsson, Astrom, Lischinsky, 1995) on X1, X2, Y.
+    """The LuGre friction model (Canudas de Wit, Olsson, Astrom, Lischinsky, 1995): its
+    parameters and its law, for the twin's X1, X2, Y and for the controllers' feedforward.
 
     Replaces the ideal Coulomb law c_c sign(v): a bristle deflection z with
     dz/dt = v - sigma0 |v| z / g(v), g(v) = c_c (1 + (static_ratio - 1)
@@ -152,6 +159,8 @@ class LuGre:
     contact behaves as a spring of stiffness sigma0 (pre-sliding); the static
     force is static_ratio c_c; at constant speed the force follows the Stribeck
     curve g(v) + c_g v.
+
+    The methods take floats or arrays (float in, float out with ``math``).
 
     Attributes:
       bristle_stiffness: sigma0, N/m. bristle_damping: sigma1, N s/m.
@@ -170,6 +179,40 @@ class LuGre:
                         "static_ratio": POSITIVE, "stribeck_velocity": POSITIVE})
         if self.static_ratio < 1.0:
             raise ValueError(f"[lugre] 'static_ratio' must be >= 1, got {self.static_ratio!r}")
+
+    def level(self, coulomb: Value, v: Value) -> Value:
+        """The Stribeck curve g(v) for the Coulomb force ``coulomb`` (N) at velocity ``v``, N."""
+        exp = np.exp if isinstance(v, np.ndarray) else math.exp
+        return coulomb * (1.0 + (self.static_ratio - 1.0)
+                          * exp(-(v / self.stribeck_velocity) ** 2))
+
+    def advance(self, z: Value, dq: Value, g: Value) -> Value:
+        """The bristle deflection (m) after a displacement ``dq`` (m) from ``z`` at level
+        ``g`` (N), exact for g held: dz/dq = 1 - sigma0 sign(dq) z / g integrated,
+        z_inf + (z - z_inf) exp(-sigma0 |dq| / g) with z_inf = sign(dq) g / sigma0."""
+        sigma0 = self.bristle_stiffness
+        if isinstance(dq, np.ndarray):
+            steady = np.copysign(g / sigma0, dq)
+            return np.where(dq == 0.0, z, steady + (z - steady) * np.exp(-sigma0 * abs(dq) / g))
+        if dq == 0.0:
+            return z
+        steady = math.copysign(g / sigma0, dq)
+        return steady + (z - steady) * math.exp(-sigma0 * abs(dq) / g)
+
+    def rate(self, z: Value, v: Value, g: Value) -> Value:
+        """dz/dt = v - sigma0 |v| z / g at deflection ``z`` (m), velocity ``v``, level ``g``,
+        m/s."""
+        return v - self.bristle_stiffness * abs(v) * z / g
+
+    def force(self, z: Value, rate: Value) -> Value:
+        """Friction force sigma0 z + sigma1 dz/dt in the direction of motion, N."""
+        return self.bristle_stiffness * z + self.bristle_damping * rate
+
+    def mean_force(self, z0: Value, z1: Value, dt: float) -> Value:
+        """The friction force's mean over an interval ``dt`` (s) in which the deflection goes
+        from ``z0`` to ``z1`` (m): sigma0 (z0 + z1)/2 (trapezoid) + sigma1 (z1 - z0)/dt, N."""
+        return (self.bristle_stiffness * 0.5 * (z0 + z1)
+                + self.bristle_damping * (z1 - z0) / dt)
 
 
 @dataclasses.dataclass(frozen=True)

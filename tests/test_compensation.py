@@ -14,7 +14,6 @@ from gantry_twin.controllers.compensation import (
     Compensation,
     CompensationFileError,
     DetentMap,
-    FrictionDynamics,
     FrictionMap,
     load_compensation,
     save_compensation,
@@ -29,6 +28,7 @@ from gantry_twin.models.realism import (
     BaseMode,
     Cogging,
     FrictionVariation,
+    LuGre,
     Realism,
     load_realism,
 )
@@ -121,9 +121,9 @@ def test_friction_dynamics_are_found(dynamics: object) -> None:
     truth = OTHER.lugre
     for model in dynamics:  # type: ignore[attr-defined]
         assert model.static_ratio == pytest.approx(truth.static_ratio, rel=0.1)
-        assert model.stribeck_m_s == pytest.approx(truth.stribeck_velocity, rel=0.5)  # loosest
-        assert model.stiffness_N_m == pytest.approx(truth.bristle_stiffness, rel=0.25)
-        assert model.damping_N_s_m == pytest.approx(truth.bristle_damping, rel=0.6)
+        assert model.stribeck_velocity == pytest.approx(truth.stribeck_velocity, rel=0.5)  # loosest
+        assert model.bristle_stiffness == pytest.approx(truth.bristle_stiffness, rel=0.25)
+        assert model.bristle_damping == pytest.approx(truth.bristle_damping, rel=0.6)
 
 
 def test_compensation_file_round_trip_and_errors(maps: object, dynamics: object,
@@ -202,8 +202,8 @@ def test_lead_advances_the_controllers_feedforward() -> None:
 def test_lugre_feedforward_builds_up_over_the_bristles_and_fades_when_sliding() -> None:
     """From rest the friction feedforward rises over the pre-sliding micrometres (not at
     once, as c_c sign(v) does); slow, it holds the break-away level; fast, it is c_c."""
-    model = FrictionDynamics(static_ratio=1.3, stribeck_m_s=2e-3, stiffness_N_m=1e7,
-                             damping_N_s_m=0.0)
+    model = LuGre(static_ratio=1.3, stribeck_velocity=2e-3, bristle_stiffness=1e7,
+                  bristle_damping=0.0)
     maps = Compensation(lugre=(None, None, model))
     limits = (1500.0, 1500.0, 800.0)
     inner = make_controller("independent-pid", TABLE_I, 1e-4, limits)

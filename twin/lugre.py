@@ -8,16 +8,15 @@ dz/dq = 1 - sigma0 sign(v) z / g, it has an exact solution for g held fixed::
     z(q) = z_inf + (z0 - z_inf) exp(-sigma0 |q - q0| / g),   z_inf = sign(q - q0) g / sigma0
 
 which reduces to z0 + (q - q0) in pre-sliding and to the steady deflection
-g / sigma0 while sliding, stable for any step. Each integrator stage
-evaluates it from the step's start (q0, z0) to the stage's position with g at
-the stage's velocity (:meth:`LuGreFriction.force`, called by the stage hook
-``twin.plant.AxisForces``); the end of each step carries z over
-(:meth:`LuGreFriction.step`).
+g / sigma0 while sliding, stable for any step (the law and its parameters are
+:class:`gantry_twin.models.realism.LuGre`, the controllers' LuGre feedforward uses the
+same). Each integrator stage evaluates it from the step's start (q0, z0) to the
+stage's position with g at the stage's velocity (:meth:`LuGreFriction.force`,
+called by the stage hook ``twin.plant.AxisForces``); the end of each step
+carries z over (:meth:`LuGreFriction.step`).
 """
 
 from __future__ import annotations
-
-import math
 
 import mujoco
 
@@ -68,17 +67,10 @@ class LuGreFriction:
     def _level(self, i: int, q: float, v: float) -> float:
         """g(v) of axis ``i`` at position ``q``, N."""
         c = self.coulomb[i] if self._factor is None else self.coulomb[i] * self._factor(i, q)
-        lugre = self.lugre
-        return c * (1.0 + (lugre.static_ratio - 1.0)
-                    * math.exp(-(v / lugre.stribeck_velocity) ** 2))
+        return self.lugre.level(c, v)
 
     def _deflection(self, i: int, q: float, g: float) -> float:
-        dq = q - self._q0[i]
-        if dq == 0.0:
-            return self.z[i]
-        sigma0 = self.lugre.bristle_stiffness
-        limit = math.copysign(g / sigma0, dq)
-        return limit + (self.z[i] - limit) * math.exp(-sigma0 * abs(dq) / g)
+        return self.lugre.advance(self.z[i], q - self._q0[i], g)
 
     def force(self, i: int, q: float, v: float) -> float:
         """Friction on axis ``i`` at this stage's position ``q`` and velocity ``v``, N."""
@@ -86,9 +78,7 @@ class LuGreFriction:
             return 0.0
         g = self._level(i, q, v)
         z = self._deflection(i, q, g)
-        sigma0 = self.lugre.bristle_stiffness
-        rate = v - sigma0 * abs(v) * z / g
-        return -(sigma0 * z + self.lugre.bristle_damping * rate)
+        return -self.lugre.force(z, self.lugre.rate(z, v, g))
 
     def step(self) -> None:
         """One physics step; the bristles' deflection carried to its end."""

@@ -32,8 +32,6 @@ FrictionLaw = IdealCoulomb | LuGreFriction
 
 __all__ = ["JOINTS", "AxisForces", "CommandDelay", "Encoders", "ForceLoop"]
 
-_TWO_PI = 2.0 * math.pi
-
 
 class Encoders:
     """Linear encoders: counts of ``resolution`` after additive white noise.
@@ -140,8 +138,7 @@ class AxisForces:
             q, dof = qpos[self._qpos[i]], self._dofs[i]
             force = 0.0
             if cogging is not None:
-                force = cogging.amplitude[i] * math.sin(_TWO_PI * q / cogging.pitch
-                                                        + cogging.phase[i])
+                force = cogging.force(i, q)
             if friction is not None:
                 change = friction.factor(i, q) - 1.0
                 force -= self._viscous[i] * change * qvel[dof]

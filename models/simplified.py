@@ -1,30 +1,56 @@
 """The paper's simplified model (eqs. 11-17), simulated under a controller (Fig. 3).
 
-Coordinates (X, Θ) and Y; M12 = (m_1 - m_2) L_b/2 - m_h Y as in eq. (12); the
-payload's reaction torque m_h d Ÿ enters the Θ equation (eq. 15); Y is eq. (17).
-Coulomb friction uses tanh(v / 1 mm/s) for sign(v): a smooth law keeps RK4 at
-the control period stable and differs from sign() only below 1 mm/s.
-Pure Python floats, RK4 over each control period with the forces held.
+Coordinates (X, Θ) and Y; M12 and M22 of eq. (12) (``laws``); the payload's
+reaction torque m_h d Ÿ enters the Θ equation (eq. 15); Y is eq. (17).
+Coulomb friction uses tanh(v / 1 mm/s) for sign(v) (``laws.coulomb_friction``'s
+smooth band): a smooth law keeps RK4 at the control period stable and differs
+from sign() only below 1 mm/s.
+Pure Python floats, RK4 over each control period with the forces held. Like
+``stickslip``, nothing here imports MuJoCo, the twin or the controllers: any object
+with a controller's ``reset`` and ``update`` and a reference's ``time``, ``period``,
+``position`` and ``rows`` will do (``gantry_twin.controllers`` has both).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
-from gantry_twin.controllers import Controller, Reference
-from gantry_twin.models import GantryParameters
+from .laws import coulomb_friction, m12, m22
+from .parameters import GantryParameters
 
-__all__ = ["SimplifiedRun", "simulate_simplified"]
+__all__ = ["SIGN_BAND_M_S", "SimplifiedRun", "simulate_simplified"]
 
 SIGN_BAND_M_S = 1e-3
 """Velocity scale of the smoothed Coulomb law, m/s."""
 
 
-def _sign(v: float) -> float:
-    return math.tanh(v / SIGN_BAND_M_S)
+class Controller(Protocol):
+    """What the model asks of a controller (``gantry_twin.controllers.Controller``)."""
+
+    def reset(self) -> None: ...
+
+    def update(self, ref: Sequence[float], meas: Sequence[float]
+               ) -> tuple[float, float, float]: ...
+
+
+class Reference(Protocol):
+    """What the model reads of the set-points (``gantry_twin.controllers.Reference``)."""
+
+    @property
+    def time(self) -> np.ndarray: ...
+
+    @property
+    def position(self) -> np.ndarray: ...
+
+    @property
+    def period(self) -> float: ...
+
+    def rows(self) -> list[list[float]]: ...
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,19 +85,18 @@ class _Dynamics:
         p, half = self.p, self.half
         _, theta, y, vx, omega, vy = s
         v1, v2 = vx + half * omega, vx - half * omega
-        c1, c2 = p.c_c1 * _sign(v1), p.c_c2 * _sign(v2)
-        ay = (f[2] - p.c_y * vy - p.c_cy * _sign(vy)) / p.m_h
+        c1 = coulomb_friction(p.c_c1, v1, smooth_band=SIGN_BAND_M_S)
+        c2 = coulomb_friction(p.c_c2, v2, smooth_band=SIGN_BAND_M_S)
+        ay = (f[2] - p.c_y * vy - coulomb_friction(p.c_cy, vy, smooth_band=SIGN_BAND_M_S)) / p.m_h
         fx = f[0] + f[1] - (c1 + c2) - (p.c_g1 + p.c_g2) * vx - (p.c_g1 - p.c_g2) * half * omega
         ft = ((f[0] - f[1]) - (c1 - c2)) * half + p.m_h * p.d * ay
         ft -= (p.c_g1 - p.c_g2) * half * vx + (p.c_b1 + p.c_b2 + (p.c_g1 + p.c_g2)
                                                 * half * half) * omega
         ft -= (p.k_b1 + p.k_b2) * theta
-        m11 = p.total_mass
-        m12 = (p.m_1 - p.m_2) * half - p.m_h * y
-        m22 = p.J_b + p.J_h + (p.m_1 + p.m_2) * half * half + p.m_h * (p.d * p.d + y * y)
-        det = m11 * m22 - m12 * m12
-        ax = (m22 * fx - m12 * ft) / det
-        alpha = (m11 * ft - m12 * fx) / det
+        m11, coupling, inertia = p.total_mass, m12(p, y), m22(p, y)
+        det = m11 * inertia - coupling * coupling
+        ax = (inertia * fx - coupling * ft) / det
+        alpha = (m11 * ft - coupling * fx) / det
         return [vx, omega, vy, ax, alpha, ay]
 
 
