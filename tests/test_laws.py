@@ -12,6 +12,7 @@ import tokenize
 import numpy as np
 import pytest
 
+from gantry_twin.controllers.compensation import DetentMap, FrictionMap, load_compensation
 from gantry_twin.models import TABLE_I, ModalModel, mass_matrix
 from gantry_twin.models.laws import (
     coulomb_friction,
@@ -21,7 +22,7 @@ from gantry_twin.models.laws import (
     m12,
     m22,
 )
-from gantry_twin.models.realism import LuGre
+from gantry_twin.models.realism import Cogging, FrictionVariation, LuGre, load_realism
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 PACKAGES = ("api", "models", "twin", "controllers", "identification")
@@ -137,6 +138,23 @@ def test_lugre_pre_sliding_and_interval_mean() -> None:
     dq = np.array([0.0, 1e-8, -1e-3])
     assert np.allclose(LUGRE.advance(0.0, dq, g), [LUGRE.advance(0.0, float(x), g) for x in dq],
                        rtol=1e-15, atol=0)
+
+
+def test_the_machine_and_the_feedforward_share_each_law(tmp_path: pathlib.Path) -> None:
+    """The twin's realism and the controllers' maps, given the same constants, compute the
+    same forces to the last bit, and read LuGre into one type with one set of names."""
+    cogging = Cogging(amplitude=(8.0, 8.0, 5.0), pitch=0.024, phase=(0.0, 1.3, 0.4))
+    ripple = FrictionVariation(amplitude=0.08, wavelength=0.1, phase=(0.0, 2.1, 4.2))
+    for q in (-0.31, 0.0123, 0.2):
+        assert DetentMap(0.024, 5.0, 0.4).force(q) == cogging.force(2, q)
+        assert FrictionMap(0.1, 0.08, 2.1).factor(q) == ripple.factor(1, q)
+    (tmp_path / "maps.toml").write_text("[lugre.Y]\nstatic_ratio = 1.3\nstribeck_m_s = 0.002\n"
+                                        "stiffness_N_m = 1e7\ndamping_N_s_m = 3000.0\n")
+    (tmp_path / "realism.toml").write_text("[lugre]\nbristle_stiffness = 1e7\n"
+                                           "bristle_damping = 3000.0\nstatic_ratio = 1.3\n"
+                                           "stribeck_velocity = 2e-3\n")
+    assert (load_compensation(tmp_path / "maps.toml").lugre[2]
+            == load_realism(tmp_path / "realism.toml").lugre == LUGRE)
 
 
 def _code(path: pathlib.Path) -> str:
