@@ -8,7 +8,7 @@ from functools import partial
 from gantry_twin.models import GantryParameters
 
 from .ballbar import BallbarPath, ballbar
-from .base import Controller
+from .base import AXES, DEFAULT_CONTROL_RATE_HZ, Controller
 from .decoupled import Decoupled
 from .independent import FEEDFORWARDS, IndependentAxis
 from .kit import (
@@ -34,9 +34,13 @@ from .setpoint import Reference, point_to_point
 from .user import ControllerOutputError, ControllerSpecError, UserController, load_factory
 
 __all__ = [
+    "AXES",
+    "BASELINE",
+    "CANDIDATE",
     "CONTROLLERS",
     "COUPLING_RATIO",
     "DEFAULT_BANDWIDTH",
+    "DEFAULT_CONTROL_RATE_HZ",
     "FEEDFORWARDS",
     "PID",
     "AxisFeedforward",
@@ -77,10 +81,16 @@ __all__ = [
 
 ControllerFactory = Callable[..., Controller]
 
+BASELINE = "independent"
+"""The industrial baseline (master/master PID with per-axis feedforward): the default
+controller, and what comparisons, claims and studies measure the others against."""
+CANDIDATE = "decoupled"
+"""The paper's controller: the one whose reductions against the baseline the claims test."""
+
 CONTROLLERS: dict[str, tuple[ControllerFactory, str]] = {
-    "independent": (IndependentAxis,
-                    "industrial master/master: PID per actuator plus per-axis rigid-body "
-                    "and friction feedforward"),
+    BASELINE: (IndependentAxis,
+               "industrial master/master: PID per actuator plus per-axis rigid-body "
+               "and friction feedforward"),
     "independent-pid": (partial(IndependentAxis, feedforward="none"),
                         "the same PID loops without feedforward"),
     "independent-modelff": (partial(IndependentAxis, feedforward="model"),
@@ -94,9 +104,9 @@ CONTROLLERS: dict[str, tuple[ControllerFactory, str]] = {
                       "yaw crossover matched"),
     "yaw-loop": (matched(YawLoop), "gantry mode: common-mode X loop and yaw loop, per-axis "
                  "feedforward (channels matched)"),
-    "decoupled": (matched(Decoupled),
-                  "the paper's model-based decoupling: payload anticipation, modal "
-                  "feedforward and modal PID (channels matched)"),
+    CANDIDATE: (matched(Decoupled),
+                "the paper's model-based decoupling: payload anticipation, modal "
+                "feedforward and modal PID (channels matched)"),
     "decoupled-unmatched": (Decoupled,
                             "the same, every modal loop at the specification on its own "
                             "inertia (its yaw loop softer than the baseline's)"),

@@ -7,7 +7,12 @@ from typing import Protocol
 
 from .pid import PID, PIDGains
 
-__all__ = ["Controller", "FeedbackLoops"]
+__all__ = ["AXES", "DEFAULT_CONTROL_RATE_HZ", "Controller", "FeedbackLoops"]
+
+AXES = ("X1", "X2", "Y")
+"""The encoder and motor axes, in the order of ``meas``, ``ref`` and the forces."""
+DEFAULT_CONTROL_RATE_HZ = 10_000.0
+"""Rate at which the runner calls a controller unless told otherwise, Hz (period 0.1 ms)."""
 
 
 class Controller(Protocol):

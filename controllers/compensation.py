@@ -31,13 +31,12 @@ from typing import Any
 from gantry_twin.models import GantryParameters
 from gantry_twin.models.validation import NON_NEGATIVE, POSITIVE, check_number, read_toml
 
-from .base import Controller
+from .base import AXES, DEFAULT_CONTROL_RATE_HZ, Controller
 from .kit import coulomb
 
 __all__ = ["AXES", "Compensated", "Compensation", "CompensationFileError", "DetentMap",
            "FrictionDynamics", "FrictionMap", "load_compensation", "save_compensation"]
 
-AXES = ("X1", "X2", "Y")
 _TWO_PI = 2.0 * math.pi
 
 
@@ -166,7 +165,7 @@ class Compensated:
     """
 
     def __init__(self, controller: Controller, compensation: Compensation,
-                 params: GantryParameters, dt: float = 1e-4) -> None:
+                 params: GantryParameters, dt: float = 1.0 / DEFAULT_CONTROL_RATE_HZ) -> None:
         self._controller = controller
         self.name = controller.name
         self.loops = getattr(controller, "loops", ())

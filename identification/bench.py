@@ -6,7 +6,12 @@ import dataclasses
 import math
 from typing import Any
 
-from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, IndependentAxis
+from gantry_twin.controllers import (
+    DEFAULT_BANDWIDTH,
+    DEFAULT_CONTROL_RATE_HZ,
+    Bandwidth,
+    IndependentAxis,
+)
 from gantry_twin.controllers.compensation import Compensation
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import Drive
@@ -47,7 +52,7 @@ class Bench:
     rail_spacing: float
     payload_length: float
     prior: GantryParameters = TABLE_I
-    rate_hz: float = 10_000.0
+    rate_hz: float = DEFAULT_CONTROL_RATE_HZ
     bandwidth: Bandwidth = DEFAULT_BANDWIDTH
     stroke: float = 0.19
     yaw_limit: float = 0.08

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from gantry_twin.controllers import make_controller
+from gantry_twin.controllers import BASELINE, DEFAULT_CONTROL_RATE_HZ, make_controller
 from gantry_twin.models import GantryParameters
 from gantry_twin.twin import GantryTwin, Recording, get_scenario, simulate
 
@@ -23,7 +23,7 @@ def _signals(error: np.ndarray, sync: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def _compare(recording: Recording, model: SimplifiedRun) -> dict[str, Any]:
-    twin = _signals(recording.tracking_error, recording.sync_error)
+    twin = _signals(recording.tracking_error, recording.x1_minus_x2)
     simplified = _signals(model.tracking_error, model.position[:, 0] - model.position[:, 1])
 
     def rms(values: np.ndarray) -> float:
@@ -40,8 +40,8 @@ def _compare(recording: Recording, model: SimplifiedRun) -> dict[str, Any]:
 
 def validate_model(machine: GantryParameters, model: GantryParameters,
                    scenario: str = "p2p-diagonal",
-                   controllers: tuple[str, ...] = ("independent", "independent-pid"),
-                   rate_hz: float = 10_000.0) -> dict[str, dict[str, Any]]:
+                   controllers: tuple[str, ...] = (BASELINE, "independent-pid"),
+                   rate_hz: float = DEFAULT_CONTROL_RATE_HZ) -> dict[str, dict[str, Any]]:
     """Runs each controller (tuned from ``model``) on the twin of ``machine`` and on the
     simplified model of ``model``, along ``scenario``; compares their errors.
 

@@ -24,6 +24,7 @@ __all__ = [
     "apply_realism",
     "build_model",
     "build_spec",
+    "physics_timestep",
     "write_xml",
 ]
 
@@ -187,6 +188,11 @@ def build_model(params: GantryParameters = TABLE_I, *, scene: bool = False,
                 realism: Realism = EXACT) -> mujoco.MjModel:
     """Returns the compiled twin for ``params`` (see :func:`build_spec`)."""
     return build_spec(params, scene=scene, realism=realism).compile()
+
+
+def physics_timestep() -> float:
+    """The physics timestep of models/gantry.xml, s: control periods are whole multiples."""
+    return float(mujoco.MjSpec.from_file(str(GANTRY_XML)).option.timestep)
 
 
 def _text(value: float | Sequence[float]) -> str:

@@ -6,13 +6,20 @@ import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
-from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller
+from gantry_twin.controllers import (
+    BASELINE,
+    CANDIDATE,
+    DEFAULT_BANDWIDTH,
+    DEFAULT_CONTROL_RATE_HZ,
+    Bandwidth,
+    Controller,
+)
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
 from . import interrupt
 from .machine import resolve_seed
-from .runner import DEFAULT_CONTROL_RATE_HZ
+from .metrics import relative_reduction
 from .scenarios import Scenario
 from .session import RunResult, run_scenario
 
@@ -29,14 +36,9 @@ LOWER_IS_BETTER = (
 
 
 def reduction(baseline: dict[str, Any], other: dict[str, Any]) -> dict[str, float | None]:
-    """``1 - other / baseline`` per metric; None where either is missing or the baseline is 0."""
-    out: dict[str, float | None] = {}
-    for key in LOWER_IS_BETTER:
-        if key not in baseline:
-            continue
-        base, value = baseline[key], other.get(key)
-        out[key] = None if base is None or value is None or base == 0.0 else 1.0 - value / base
-    return out
+    """:func:`relative_reduction` ``1 - other / baseline`` per metric the baseline has."""
+    return {key: relative_reduction(baseline[key], other.get(key))
+            for key in LOWER_IS_BETTER if key in baseline}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,7 +105,7 @@ def compare(scenario: Scenario, controllers: Sequence[ControllerChoice] | None =
     Args:
       scenario: what to run.
       controllers: names (registered, ``FILE.py:NAME``, ``module:NAME``) or
-        controller instances; default (baseline or ``independent``, ``decoupled``).
+        controller instances; default (baseline or :data:`BASELINE`, :data:`CANDIDATE`).
       baseline: the one the others are measured against; the first by default.
         Put first when it is not among ``controllers``.
       params: the machine. model_params: what the controllers believe
@@ -115,7 +117,7 @@ def compare(scenario: Scenario, controllers: Sequence[ControllerChoice] | None =
       supervision: ``limits`` and ``injection`` for :func:`run_scenario`.
     """
     if controllers is None:
-        controllers = (baseline or "independent", "decoupled")
+        controllers = (baseline or BASELINE, CANDIDATE)
     chosen = list(controllers)
     if baseline is not None and baseline not in chosen:
         chosen.insert(0, baseline)

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth
+from gantry_twin.controllers import BASELINE, DEFAULT_BANDWIDTH, Bandwidth
 from gantry_twin.controllers.compensation import Compensation
 from gantry_twin.controllers.ilc import (
     DEFAULT_GAIN,
@@ -136,7 +136,7 @@ def _design(controller: str, structure: str, scenario: Scenario, believed: Gantr
     return design, frf.y
 
 
-def learn(scenario: Scenario, controller: str = "independent", structure: str = "per-axis",
+def learn(scenario: Scenario, controller: str = BASELINE, structure: str = "per-axis",
           trials: int = 10, *, params: GantryParameters = TABLE_I,
           model_params: GantryParameters | None = None,
           control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,

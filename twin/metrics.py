@@ -2,18 +2,47 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 
+from gantry_twin.controllers.base import AXES
+
 from .runner import Recording
 
-__all__ = ["SETTLE_CONFIRM_S", "circle_metrics", "compute_metrics", "least_squares_circle",
-           "settling", "tool_point"]
+__all__ = ["SETTLE_CONFIRM_S", "RadiusError", "circle_metrics", "compute_metrics",
+           "during_motion", "least_squares_circle", "radius_error", "relative_reduction",
+           "settling", "sync_error", "tool_point"]
 
 
 SETTLE_CONFIRM_S = 0.02
 """A stage counts as settled only if it then stays in the band this long (or longer)."""
+
+
+def during_motion(recording: Recording) -> np.ndarray:
+    """True at the ticks from the reference's motion start to its motion end, both
+    included: what "during motion" means in every figure, shape (n,)."""
+    ref = recording.reference
+    return (recording.time >= ref.motion_start) & (recording.time <= ref.motion_end)
+
+
+def sync_error(recording: Recording) -> np.ndarray:
+    """Synchronisation error (X1 - X2) - (X1ref - X2ref) at each tick, m, shape (n,).
+
+    Against the reference's difference, so a set-point that yaws on purpose is
+    not an error; with X1ref = X2ref it is the encoders' X1 - X2.
+    """
+    ref = recording.reference.position[: recording.ticks]
+    return recording.x1_minus_x2 - (ref[:, 0] - ref[:, 1])
+
+
+def relative_reduction(baseline: float | None, value: float | None) -> float | None:
+    """``1 - value / baseline``: what ``value`` gains over ``baseline`` (positive: lower,
+    1: zero); None where either is missing or the baseline is 0."""
+    if baseline is None or value is None or baseline == 0.0:
+        return None
+    return 1.0 - value / baseline
 
 
 def settling(recording: Recording, window: float) -> dict[str, Any]:
@@ -34,9 +63,8 @@ def settling(recording: Recording, window: float) -> dict[str, Any]:
     outside = np.flatnonzero(np.any(offset > window, axis=1))
     entry = int(outside[-1]) + 1 if len(outside) else 0
     if entry >= n:
-        axes = [name for name, off in zip(("X1", "X2", "Y"), offset[-1], strict=True)
-                if off > window]
-        still = np.all(recording.velocity[-1, [("X1", "X2", "Y").index(a) for a in axes]] == 0.0)
+        axes = [name for name, off in zip(AXES, offset[-1], strict=True) if off > window]
+        still = np.all(recording.velocity[-1, [AXES.index(a) for a in axes]] == 0.0)
         how = "held at rest by static friction" if still else "still moving"
         return _unsettled(f"{', '.join(axes)} outside +-{window:g} m at the end ({how})")
     if recording.time[-1] - recording.time[entry] < SETTLE_CONFIRM_S:
@@ -66,6 +94,39 @@ def tool_point(position: np.ndarray, rail_spacing: float) -> np.ndarray:
     return np.column_stack([x - y * np.sin(theta), y * np.cos(theta)])
 
 
+@dataclasses.dataclass(frozen=True)
+class RadiusError:
+    """The tool point during the motion about a circle's centre, as a ballbar sees it.
+
+    Attributes:
+      offset: tool point minus the circle's centre (dx, dy), m, shape (n, 2).
+      distance: its distance from the centre r, m, shape (n,).
+      nominal: the circle's radius R, m.
+    """
+
+    offset: np.ndarray
+    distance: np.ndarray
+    nominal: float
+
+    @property
+    def error(self) -> np.ndarray:
+        """Radius error r - R, m (positive: outside the circle)."""
+        return self.distance - self.nominal
+
+    def amplified(self, gain: float) -> np.ndarray:
+        """The radius a ballbar plot draws: R + gain (r - R), m."""
+        return self.nominal + gain * self.error
+
+
+def radius_error(recording: Recording, center: tuple[float, float], radius: float,
+                 rail_spacing: float) -> RadiusError:
+    """The tool point's radius error about ``center`` at the ticks of :func:`during_motion`
+    (all recorded ones: metrics pass ``recording.before_fault()``)."""
+    tool = tool_point(recording.position[during_motion(recording)], rail_spacing)
+    offset = np.column_stack([tool[:, 0] - center[0], tool[:, 1] - center[1]])
+    return RadiusError(offset, np.hypot(offset[:, 0], offset[:, 1]), radius)
+
+
 def circle_metrics(recording: Recording, center: tuple[float, float], radius: float,
                    rail_spacing: float) -> dict[str, float]:
     """Radius errors of the tool point during the motion, as a ballbar measures them.
@@ -80,10 +141,8 @@ def circle_metrics(recording: Recording, center: tuple[float, float], radius: fl
     """
     recording = recording.before_fault()
     ref = recording.reference
-    moving = (recording.time >= ref.motion_start) & (recording.time <= ref.motion_end)
-    tool = tool_point(recording.position[moving], rail_spacing)
-    r = np.hypot(tool[:, 0] - center[0], tool[:, 1] - center[1])
-    error = np.abs(r - radius)
+    trace = radius_error(recording, center, radius, rail_spacing)
+    r, error = trace.distance, np.abs(trace.error)
     out = {
         "max_radius_error_m": float(error.max()),
         "mean_radius_error_m": float(error.mean()),
@@ -137,11 +196,7 @@ def compute_metrics(recording: Recording, settle_window: float) -> dict[str, Any
       ``duration_s``.
     """
     recording = recording.before_fault()
-    ref = recording.reference
-    error = recording.tracking_error
-    moving = (recording.time >= ref.motion_start) & (recording.time <= ref.motion_end)
-    xy_moving = error[moving]
-    sync_ref = ref.position[: recording.ticks, 0] - ref.position[: recording.ticks, 1]
+    xy_moving = recording.tracking_error[during_motion(recording)]
 
     def peak(values: np.ndarray) -> float:
         return float(np.max(np.abs(values))) if values.size else 0.0
@@ -151,7 +206,7 @@ def compute_metrics(recording: Recording, settle_window: float) -> dict[str, Any
         "rms_tracking_error_m": float(np.sqrt(np.mean(xy_moving[:, :2] ** 2)))
         if len(xy_moving) else 0.0,
         "peak_y_error_m": peak(xy_moving[:, 2]),
-        "peak_sync_error_m": peak(recording.sync_error - sync_ref),
+        "peak_sync_error_m": peak(sync_error(recording)),
         **settling(recording, settle_window),
         "settle_window_m": settle_window,
         "peak_force_N": peak(recording.force[:, :2]),

@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 from dm_control.rl.control import PhysicsError
 
-from gantry_twin.controllers.base import Controller
+from gantry_twin.controllers.base import DEFAULT_CONTROL_RATE_HZ, Controller
 from gantry_twin.controllers.kit import Meas, Ref
 from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.controllers.user import ControllerError, ControllerOutputError
@@ -51,8 +51,6 @@ __all__ = [
     "control_callback_installed",
     "simulate",
 ]
-
-DEFAULT_CONTROL_RATE_HZ = 10_000.0
 
 _CALLS_PER_STEP = {int(mujoco.mjtIntegrator.mjINT_RK4): 4}
 """mj_forward evaluations (hence control callbacks) per mj_step, by integrator."""
@@ -109,8 +107,9 @@ class Recording:
                                    base=None if self.base is None else self.base[:n])
 
     @property
-    def sync_error(self) -> np.ndarray:
-        """Synchronisation error X1 - X2 at each tick, m."""
+    def x1_minus_x2(self) -> np.ndarray:
+        """Encoder X1 minus encoder X2 at each tick, m: the raw difference; against the
+        reference's it is the synchronisation error (``metrics.sync_error``)."""
         return self.position[:, 0] - self.position[:, 1]
 
     @property

@@ -8,7 +8,13 @@ from typing import Any
 
 import numpy as np
 
-from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller, make_controller
+from gantry_twin.controllers import (
+    BASELINE,
+    DEFAULT_BANDWIDTH,
+    Bandwidth,
+    Controller,
+    make_controller,
+)
 from gantry_twin.controllers.compensation import Compensated, Compensation
 from gantry_twin.controllers.feedforward import Feedforward, FeedforwardFile
 from gantry_twin.controllers.user import ControllerError, ControllerOutputError
@@ -63,7 +69,7 @@ class RunResult:
         return out
 
 
-def run_scenario(scenario: Scenario, controller: str | Controller = "independent", *,
+def run_scenario(scenario: Scenario, controller: str | Controller = BASELINE, *,
                  params: GantryParameters = TABLE_I,
                  model_params: GantryParameters | None = None,
                  control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
@@ -147,7 +153,7 @@ class FrfResult:
     params: GantryParameters
 
 
-def measure_loops(controller: str | Controller = "independent", *,
+def measure_loops(controller: str | Controller = BASELINE, *,
                   params: GantryParameters = TABLE_I,
                   model_params: GantryParameters | None = None, y: float = 0.0,
                   control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,

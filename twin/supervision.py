@@ -20,6 +20,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from gantry_twin.controllers.base import AXES
 from gantry_twin.models.validation import NON_NEGATIVE, POSITIVE, check_number
 
 __all__ = [
@@ -32,7 +33,6 @@ __all__ = [
     "Trip",
 ]
 
-AXES = ("X1", "X2", "Y")
 MECHANICAL_DESYNC_M = 0.060
 """Mechanical limit of |X1 - X2|, m (section 2.4: +-60 mm, yaw about +-0.1 rad)."""
 SATURATED = 0.999

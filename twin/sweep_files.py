@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from .compare import LOWER_IS_BETTER
+from .metrics import relative_reduction
 from .study import Case, Study, StudyFileError
 
 __all__ = ["SCHEMA", "OutputError", "atomic_write", "check_folder", "missing_ranges", "prepare",
@@ -275,7 +276,7 @@ def _controller_stats(cases: Sequence[dict[str, dict[str, Any]]], name: str, bas
         pairs = [(v, b) for c in cases if (v := _value(c.get(name), metric)) is not None
                  and (b := _value(c.get(baseline), metric)) is not None and b > 0.0]
         if pairs:
-            reductions = np.array([1.0 - v / b for v, b in pairs])
+            reductions = np.array([relative_reduction(b, v) for v, b in pairs])
             stats["reduction"] = _stats(reductions)
             stats["beats_baseline"] = float(np.mean([v < b for v, b in pairs]))
     return stats

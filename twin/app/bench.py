@@ -32,6 +32,7 @@ from typing import Any
 import mujoco
 
 from gantry_twin.controllers import (
+    BASELINE,
     CONTROLLERS,
     AxisFeedforward,
     Bandwidth,
@@ -45,6 +46,7 @@ from gantry_twin.twin.machine import GantryTwin
 from gantry_twin.twin.native import install_zero_timer
 from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ, simulate
 from gantry_twin.twin.scenarios import get_scenario
+from gantry_twin.twin.units import US
 
 __all__ = ["PYTHON_CONTROLLER", "UserPD", "run_bench"]
 
@@ -152,7 +154,7 @@ def _laws(twin: GantryTwin, dt: float) -> dict[str, Controller]:
 
 
 def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
-              controller: str = "independent") -> dict[str, Any]:
+              controller: str = BASELINE) -> dict[str, Any]:
     """Best-of-``repeats`` per-step times, bare, friction law and closed loops, and ratios."""
     if repeats < 1:
         raise ValueError(f"--repeats must be >= 1, got {repeats}")
@@ -178,14 +180,14 @@ def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ
     return {
         **_recording_overhead(control_rate_hz, controller, repeats),
         **_compile_times(),
-        "bare_step_us": bare * 1e6,
-        "friction_law_step_us": friction * 1e6,
+        "bare_step_us": US(bare),
+        "friction_law_step_us": US(friction),
         "friction_law_ratio": friction / bare,
-        "closed_loop_step_us": closed * 1e6,
+        "closed_loop_step_us": US(closed),
         "ratio": closed / bare,
-        "loops": {name: {"step_us": s * 1e6, "ratio": s / bare, "realtime_factor": timestep / s}
+        "loops": {name: {"step_us": US(s), "ratio": s / bare, "realtime_factor": timestep / s}
                   for name, s in loops.items()},
-        "soft_friction_closed_loop_step_us": soft_closed * 1e6,
+        "soft_friction_closed_loop_step_us": US(soft_closed),
         "ideal_friction_cost": closed / soft_closed,
         "realtime_factor": timestep / closed,
         "controller": controller,

@@ -15,12 +15,12 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from gantry_twin.controllers import CONTROLLERS
+from gantry_twin.controllers import BASELINE, CANDIDATE, CONTROLLERS, DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.controllers.matching import DesignError
 from gantry_twin.twin import interrupt
-from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.twin.scenarios import MAX_DURATION_S
 from gantry_twin.twin.series import SERIES_FORMATS
+from gantry_twin.twin.units import YAW_GAIN
 
 from . import commands, frequency, learn, studies
 from .cli_support import (
@@ -31,6 +31,7 @@ from .cli_support import (
     add_realism_options,
     add_supervision_options,
     control_rate,
+    control_rates_text,
     controller_list,
     controller_name,
     positive_float,
@@ -77,7 +78,7 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", metavar="OUT.json", help="write the results as JSON")
     _add_viewer(parser)
     parser.add_argument("--yaw-gain", type=positive_float, default=None, metavar="K",
-                        help="exaggerate the yaw K times in the 3D scene (default 1000)")
+                        help=f"exaggerate the yaw K times in the 3D scene (default {YAW_GAIN:g})")
     _add_rate(parser)
     parser.add_argument("--max-duration", type=positive_float, default=MAX_DURATION_S,
                         metavar="S", help="longest scenario to run, simulated s "
@@ -97,8 +98,14 @@ def _add_tick_timeout(parser: argparse.ArgumentParser) -> None:
 
 def _add_rate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--control-rate", type=control_rate, default=DEFAULT_CONTROL_RATE_HZ,
-                        metavar="HZ", help="control rate, 10 kHz divided by a whole number "
-                                           "(default 10000)")
+                        metavar="HZ", help=f"control rate, {control_rates_text()} "
+                                           f"(default {DEFAULT_CONTROL_RATE_HZ:g})")
+
+
+def add_controller_option(parser: Any, help_text: str = _CONTROLLER_HELP) -> None:
+    """``--controller NAME``, the baseline by default."""
+    parser.add_argument("--controller", default=BASELINE, type=controller_name, metavar="NAME",
+                        help=f"{help_text} (default {BASELINE})")
 
 
 def _command(sub: Any, name: str, help_text: str, func: Any, *, machine: bool = True,
@@ -143,8 +150,7 @@ def _add_frf(sub: Any) -> None:
     frf = _command(sub, "frf", "plant and loops measured in the frequency domain",
                    frequency.cmd_frf, model=True, json_help="write modes, loops and margins")
     group = frf.add_mutually_exclusive_group()
-    group.add_argument("--controller", default="independent", type=controller_name,
-                       metavar="NAME", help=_CONTROLLER_HELP + " (default independent)")
+    add_controller_option(group)
     group.add_argument("--controllers", type=controller_list, metavar="A,B,...",
                        help="several controllers, measured one after the other")
     group.add_argument("--all", action="store_true", help="every registered controller")
@@ -172,20 +178,19 @@ def _parser() -> _Parser:
 
     run = sub.add_parser("run", help="run a scenario headless and print its metrics")
     _add_run_options(run)
-    run.add_argument("--controller", default="independent", type=controller_name,
-                     metavar="NAME", help=_CONTROLLER_HELP + " (default independent)")
+    add_controller_option(run)
     run.add_argument("--series", type=series_path, metavar="OUT.csv|OUT.parquet",
                      help="write one row per control tick: encoders, forces, yaw, set-points")
     run.set_defaults(func=commands.cmd_run)
 
-    compare = sub.add_parser("compare", help="decoupled against a baseline on one scenario")
+    compare = sub.add_parser("compare", help=f"{CANDIDATE} against a baseline on one scenario")
     _add_run_options(compare)
     compare.add_argument("--controllers", type=controller_list, metavar="A,B,...",
                          help="the controllers to compare, each as --controller takes "
-                              "(default: the baseline and decoupled)")
+                              f"(default: the baseline and {CANDIDATE})")
     compare.add_argument("--baseline", type=controller_name, metavar="NAME", default=None,
                          help="the controller the others are measured against (default: "
-                              "the first of --controllers, or independent)")
+                              f"the first of --controllers, or {BASELINE})")
     compare.add_argument("--series", metavar="DIR",
                          help="write each controller's time series to DIR/NAME.csv")
     compare.add_argument("--series-format", choices=SERIES_FORMATS, default=".csv",
@@ -237,8 +242,7 @@ def _parser() -> _Parser:
     bench = _command(sub, "bench", "closed-loop cost against bare mj_step", commands.cmd_bench,
                      machine=False, json_help="write the figures as JSON")
     bench.add_argument("--repeats", type=int, default=5, help="best of N (default 5)")
-    bench.add_argument("--controller", default="independent", type=controller_name,
-                       metavar="NAME", help=_CONTROLLER_HELP + " (default independent)")
+    add_controller_option(bench)
     _add_rate(bench)
     bench.add_argument("--study", action="store_true",
                        help="time a two-dozen-run study instead: in-process, 1 and N Dask "

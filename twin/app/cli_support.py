@@ -13,6 +13,8 @@ from typing import Any
 
 from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
 from gantry_twin.models.realism import EXACT, PHENOMENA, parse_realism
+from gantry_twin.twin.build import physics_timestep
+from gantry_twin.twin.units import MS
 
 from . import tables
 
@@ -63,8 +65,16 @@ def positive_float(text: str) -> float:
     return value
 
 
-PHYSICS_STEP_S = 1e-4
-"""The twin's physics timestep (models/gantry.xml): control periods are whole multiples."""
+PHYSICS_STEP_S = physics_timestep()
+"""The twin's physics timestep, read from models/gantry.xml, s."""
+SLOWEST_CONTROL_RATE_HZ = 100.0
+"""``--control-rate`` below this is refused (a period of more than 10 ms)."""
+
+
+def control_rates_text() -> str:
+    """The control rates ``--control-rate`` takes, in words: "10 kHz divided by a whole
+    number", from the physics timestep."""
+    return f"{1.0 / MS(PHYSICS_STEP_S):g} kHz divided by a whole number"
 
 
 def positive_int(text: str) -> int:
@@ -78,14 +88,16 @@ def positive_int(text: str) -> int:
 
 
 def control_rate(text: str) -> float:
-    """argparse type of ``--control-rate``: 10 kHz divided by a whole number, >= 100 Hz."""
+    """argparse type of ``--control-rate``: the physics rate (1 / timestep) divided by a
+    whole number, at least ``SLOWEST_CONTROL_RATE_HZ``."""
     rate = positive_float(text)
-    steps = round(1.0 / (rate * PHYSICS_STEP_S)) if rate >= 100.0 else 0
-    if not (100.0 <= rate <= 1.0 / PHYSICS_STEP_S
-            and abs(steps * PHYSICS_STEP_S * rate - 1.0) < 1e-9):
+    slowest, fastest = SLOWEST_CONTROL_RATE_HZ, 1.0 / PHYSICS_STEP_S
+    steps = round(1.0 / (rate * PHYSICS_STEP_S)) if rate >= slowest else 0
+    if not (slowest <= rate <= fastest and abs(steps * PHYSICS_STEP_S * rate - 1.0) < 1e-9):
         raise argparse.ArgumentTypeError(
-            f"control rate {text!r} Hz: its period must be a whole number of 0.1 ms physics steps "
-            "(10000, 5000, 3333.33..., 2500, ... Hz, down to 100 Hz)")
+            f"control rate {text!r} Hz: its period must be a whole number of "
+            f"{MS(PHYSICS_STEP_S):g} ms physics steps ({fastest:g}, {fastest / 2:g}, "
+            f"{fastest / 3:.2f}..., {fastest / 4:g}, ... Hz, down to {slowest:g} Hz)")
     return rate
 
 

@@ -9,7 +9,7 @@ import re
 import textwrap
 from typing import Any
 
-from gantry_twin.controllers import CONTROLLERS
+from gantry_twin.controllers import BASELINE, CANDIDATE, CONTROLLERS
 from gantry_twin.models import TABLE_I
 from gantry_twin.twin import interrupt
 from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
@@ -317,7 +317,7 @@ def _bode_for_report(params: Any) -> tuple[list[Any], Any]:
     from gantry_twin.twin.session import measure_loops
 
     results = [measure_loops(name, params=params)
-               for name in ("independent", "decoupled", "decoupled-unmatched")]
+               for name in (BASELINE, CANDIDATE, "decoupled-unmatched")]
     analytic = analytic_plant(params, 0.0, results[0].data.frequency_hz,
                               1.0 / DEFAULT_CONTROL_RATE_HZ)
     return results, analytic

@@ -9,7 +9,9 @@ import pathlib
 import sys
 from typing import Any
 
+from gantry_twin.controllers import BASELINE
 from gantry_twin.controllers.ilc import DEFAULT_GAIN, DEFAULT_Q_CUTOFF_HZ, STRUCTURES
+from gantry_twin.twin.units import UM
 
 from . import tables
 from .cli_support import (
@@ -41,8 +43,8 @@ def register(sub: Any, add_run_options: Any, controller_help: str) -> None:
     parser = sub.add_parser("learn", help="iterative learning control: repeat a scenario and "
                                           "learn a feedforward from trial to trial")
     add_run_options(parser)
-    parser.add_argument("--controller", default="independent", type=controller_name,
-                        metavar="NAME", help=controller_help + " (default independent)")
+    parser.add_argument("--controller", default=BASELINE, type=controller_name,
+                        metavar="NAME", help=f"{controller_help} (default {BASELINE})")
     parser.add_argument("--ilc", required=True, choices=STRUCTURES,
                         help="learning structure: per motor, in the decoupled coordinates, or "
                              "on X1 - X2 only")
@@ -97,11 +99,11 @@ def _check_save(args: argparse.Namespace) -> None:
 
 def _trial_line(trial: Any) -> str:
     metrics = trial.run.metrics
-    parts = [f"trial {trial.trial:>2}: |e|2 {trial.error_2norm_m * 1e6:9.2f} µm",
-             f"peak tracking {metrics['peak_tracking_error_m'] * 1e6:8.3f} µm",
-             f"peak sync {metrics['peak_sync_error_m'] * 1e6:8.3f} µm"]
+    parts = [f"trial {trial.trial:>2}: |e|2 {UM(trial.error_2norm_m):9.2f} µm",
+             f"peak tracking {UM(metrics['peak_tracking_error_m']):8.3f} µm",
+             f"peak sync {UM(metrics['peak_sync_error_m']):8.3f} µm"]
     if "max_radius_error_m" in metrics:
-        parts.append(f"max radius error {metrics['max_radius_error_m'] * 1e6:7.3f} µm")
+        parts.append(f"max radius error {UM(metrics['max_radius_error_m']):7.3f} µm")
     if trial.run.recording.fault is not None:
         parts.append(f"FAULT {trial.run.recording.fault.name}")
     return ", ".join(parts)

@@ -6,7 +6,9 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-from gantry_twin.controllers import CONTROLLERS, DEFAULT_BANDWIDTH, Bandwidth
+import numpy as np
+
+from gantry_twin.controllers import BASELINE, CANDIDATE, CONTROLLERS, DEFAULT_BANDWIDTH, Bandwidth
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.twin import interrupt
 from gantry_twin.twin.compare import reduction
@@ -36,6 +38,11 @@ class Claim:
     scenario: str
     metric: str
     target: float
+
+    def met_by(self, reduction: float | np.ndarray) -> bool | np.ndarray:
+        """Whether a reduction (1 - decoupled / baseline; or an array of them) meets the
+        claim: above ``target``, so "lower" (target 0) asks for any gain at all."""
+        return reduction > self.target
 
 
 CLAIMS = (
@@ -96,18 +103,19 @@ def finished_runs(runs: dict[str, dict[str, RunResult]]) -> dict[str, Any]:
 def claims_table(runs: dict[str, dict[str, RunResult]]) -> list[dict[str, Any]]:
     """Per claim: the metric for each controller and the reductions against both baselines.
 
-    ``holds`` is True when the reduction against ``independent`` (the
-    industrial baseline with feedforward) reaches the claim's target;
-    ``reductions`` has every controller's reduction against ``independent``.
+    ``holds`` is True when the candidate's reduction against the baseline (the
+    industrial one with feedforward, :data:`BASELINE`) meets the claim
+    (:meth:`Claim.met_by`); ``reductions`` has every controller's reduction
+    against the baseline.
     """
     rows = []
     for claim in CLAIMS:
         metrics = {name: run.metrics for name, run in runs[claim.scenario].items()}
-        decoupled = metrics["decoupled"]
+        decoupled = metrics[CANDIDATE]
         against = {base: reduction(metrics[base], decoupled).get(claim.metric)
-                   for base in ("independent", "independent-pid")}
-        value = against["independent"]
-        holds = None if value is None else value > claim.target
+                   for base in (BASELINE, "independent-pid")}
+        value = against[BASELINE]
+        holds = None if value is None else bool(claim.met_by(value))
         rows.append({
             "claim": claim.label, "paper": claim.paper, "scenario": claim.scenario,
             "metric": claim.metric,
@@ -115,7 +123,7 @@ def claims_table(runs: dict[str, dict[str, RunResult]]) -> list[dict[str, Any]]:
             "reduction_vs_independent": value,
             "reduction_vs_independent_pid": against["independent-pid"],
             "target": claim.target, "holds": holds,
-            "reductions": {name: reduction(metrics["independent"], m).get(claim.metric)
-                           for name, m in metrics.items() if name != "independent"},
+            "reductions": {name: reduction(metrics[BASELINE], m).get(claim.metric)
+                           for name, m in metrics.items() if name != BASELINE},
         })
     return rows

@@ -15,8 +15,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from gantry_twin.twin.metrics import tool_point
+from gantry_twin.controllers import BASELINE, CANDIDATE
+from gantry_twin.twin.metrics import radius_error, sync_error
 from gantry_twin.twin.session import RunResult
+from gantry_twin.twin.units import MM, NEWTON, UM
 from gantry_twin.twin.viewing import BALLBAR_GAIN
 from gantry_twin.twin.viewing.palette import controller_color
 
@@ -38,11 +40,11 @@ def _errors_figure(path: pathlib.Path, title: str,
     for ax, key in zip(axes, keys, strict=True):
         for label, (time, signals) in series.items():
             ax.plot(time, signals[key], lw=0.9, label=label, color=controller_color(label))
-        unit = "N" if key.startswith("F") else "µm"
-        if symlog and unit == "µm":
+        force = key.startswith("F")
+        if symlog and not force:
             ax.set_yscale("symlog", linthresh=1e-3)
-        name = {"sync": "X1 - X2 error"}.get(key, f"{key} {'force' if unit == 'N' else 'error'}")
-        ax.set_ylabel(f"{name} ({unit})")
+        name = {"sync": "X1 - X2 error"}.get(key, f"{key} {'force' if force else 'error'}")
+        ax.set_ylabel(f"{name} ({(NEWTON if force else UM).label})")
         ax.grid(alpha=0.3)
     # Above the first panel, outside the data.
     axes[0].legend(loc="lower left", bbox_to_anchor=(0.0, 1.02), fontsize=8, frameon=False,
@@ -54,9 +56,9 @@ def _errors_figure(path: pathlib.Path, title: str,
     plt.close(fig)
 
 
-_FIG3_PANELS = (("a", "X1, X2 set-points", "mm"), ("b", "synchronisation error X1 - X2", "µm"),
-                ("c", "X1 error", "µm"), ("d", "X2 error", "µm"), ("e", "Y set-point", "mm"),
-                ("f", "Y error", "µm"))
+_FIG3_PANELS = (("a", "X1, X2 set-points", MM), ("b", "synchronisation error X1 - X2", UM),
+                ("c", "X1 error", UM), ("d", "X2 error", UM), ("e", "Y set-point", MM),
+                ("f", "Y error", UM))
 _FIG3_SIGNAL = {"b": "sync", "c": "X1", "d": "X2", "f": "Y"}
 
 
@@ -75,15 +77,15 @@ def model_vs_twin_figure(validation: dict[str, Any]) -> Any:
         for row, (letter, label, unit) in enumerate(_FIG3_PANELS):
             ax = axes[row, column]
             if letter == "a":
-                ax.plot(time, reference[:, 0] * 1e3, color="k", lw=0.9, label="X1 = X2")
+                ax.plot(time, unit(reference[:, 0]), color="k", lw=0.9, label="X1 = X2")
             elif letter == "e":
-                ax.plot(time, reference[:, 2] * 1e3, color="k", lw=0.9, label="Y")
+                ax.plot(time, unit(reference[:, 2]), color="k", lw=0.9, label="Y")
             else:
                 key = _FIG3_SIGNAL[letter]
                 for source in ("twin", "model"):
-                    ax.plot(time, series[source][key] * 1e6, lw=0.9, label=source,
+                    ax.plot(time, unit(series[source][key]), lw=0.9, label=source,
                             color=controller_color(source))
-            ax.set_ylabel(f"({letter}) {label} ({unit})", fontsize=8)
+            ax.set_ylabel(f"({letter}) {label} ({unit.label})", fontsize=8)
             ax.grid(alpha=0.3)
         axes[0, column].set_title(f"{name}: twin against the simplified model (eqs. 11-17)",
                                   fontsize=9)
@@ -96,11 +98,9 @@ def model_vs_twin_figure(validation: dict[str, Any]) -> Any:
 
 def _run_series(run: RunResult) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     rec = run.recording
-    error = rec.tracking_error * 1e6
-    ref = rec.reference.position[: rec.ticks]
+    error = UM(rec.tracking_error)
     return rec.time, {"X1": error[:, 0], "X2": error[:, 1], "Y": error[:, 2],
-                      "sync": (rec.sync_error - (ref[:, 0] - ref[:, 1])) * 1e6,
-                      "F1": rec.force[:, 0], "F2": rec.force[:, 1]}
+                      "sync": UM(sync_error(rec)), "F1": rec.force[:, 0], "F2": rec.force[:, 1]}
 
 
 def ballbar_figure(path: pathlib.Path, runs: list[RunResult], gain: float = BALLBAR_GAIN,
@@ -117,24 +117,21 @@ def ballbar_figure(path: pathlib.Path, runs: list[RunResult], gain: float = BALL
     for k, (ax, run) in enumerate(zip(axes.flat, runs, strict=False)):
         scenario, rec = run.scenario, run.recording
         title = run.controller.name if titles is None else titles[k]
-        moving = (rec.time >= rec.reference.motion_start) & (rec.time <= rec.reference.motion_end)
-        tool = tool_point(rec.position[moving], run.params.L_b)
-        dx, dy = tool[:, 0] - scenario.center[0], tool[:, 1] - scenario.center[1]
-        r = np.hypot(dx, dy)
-        angle = np.arctan2(dy, dx)
-        ax.plot(np.linspace(0, 2 * np.pi, 361), np.full(361, scenario.radius * 1e3), "k-.",
+        trace = radius_error(rec, scenario.center, scenario.radius, run.params.L_b)
+        angle = np.arctan2(trace.offset[:, 1], trace.offset[:, 0])
+        ax.plot(np.linspace(0, 2 * np.pi, 361), np.full(361, MM(scenario.radius)), "k-.",
                 lw=0.8, label="reference")
-        ax.plot(angle, (scenario.radius + gain * (r - scenario.radius)) * 1e3, lw=0.8,
+        ax.plot(angle, MM(trace.amplified(gain)), lw=0.8,
                 color=controller_color(run.controller.name), label=run.controller.name)
         ax.set_title(f"{title}: max |r - R| = "
-                     f"{1e6 * run.metrics['max_radius_error_m']:.2f} µm", fontsize=10)
+                     f"{UM(run.metrics['max_radius_error_m']):.2f} {UM.label}", fontsize=10)
         # Radial scale in µm of radius error: the circle is 0, each ring a micrometre.
         ticks = [e for e in (-1.0, -0.5, 0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
-                 if scenario.radius + gain * e * 1e-6 > 0.0 and e <= max(worst * 1e6, 0.5)
-                 and (e == 0.0 or abs(e) >= 0.2 * worst * 1e6)]  # rings apart on a shared scale
-        ax.set_rticks([(scenario.radius + gain * e * 1e-6) * 1e3 for e in ticks])
-        ax.set_yticklabels([f"{e:+g} µm" if e else "0" for e in ticks], fontsize=7)
-        ax.set_rlim(0.0, (scenario.radius + 1.05 * gain * worst) * 1e3)
+                 if scenario.radius + gain * e * 1e-6 > 0.0 and e <= max(UM(worst), 0.5)
+                 and (e == 0.0 or abs(e) >= 0.2 * UM(worst))]  # rings apart on a shared scale
+        ax.set_rticks([MM(scenario.radius + gain * e * 1e-6) for e in ticks])
+        ax.set_yticklabels([f"{e:+g} {UM.label}" if e else "0" for e in ticks], fontsize=7)
+        ax.set_rlim(0.0, MM(scenario.radius + 1.05 * gain * worst))
     fig.suptitle(f"Fig. 7 ballbar, radius error x{gain:g} (mm scale)")
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.96))
     fig.savefig(path, dpi=110)
@@ -159,19 +156,19 @@ def write_report(out: pathlib.Path, runs: dict[str, dict[str, RunResult]],
     for number, scenario in (("5", "p2p-sync"), ("6", "p2p-diagonal")):
         pair = runs[scenario]
         _errors_figure(out / f"fig{number}_{scenario}.png",
-                       f"Fig. {number}: {scenario}, independent against decoupled",
-                       {name: _run_series(pair[name]) for name in ("independent", "decoupled")})
+                       f"Fig. {number}: {scenario}, {BASELINE} against {CANDIDATE}",
+                       {name: _run_series(pair[name]) for name in (BASELINE, CANDIDATE)})
         _errors_figure(out / f"fig{number}_{scenario}_all_controllers.png",
                        f"Fig. {number}: {scenario}, every registered controller",
                        {name: _run_series(run) for name, run in pair.items()}, symlog=True)
     ballbar_figure(out / "fig7_ballbar.png",
-                    [runs["ballbar"][name] for name in ("independent", "decoupled")])
+                    [runs["ballbar"][name] for name in (BASELINE, CANDIDATE)])
     ballbar_figure(out / "fig7_ballbar_all_controllers.png", list(runs["ballbar"].values()))
     names = list(runs["ballbar"])
     claim_rows = [[c["claim"], c["paper"], *(f"{c['values'][n]:.4g}" if c["values"][n] is not None
                                              else "n/a" for n in names),
                    *("n/a" if c["reductions"][n] is None else f"{100 * c['reductions'][n]:+.1f} %"
-                     for n in names if n != "independent")] for c in claims]
+                     for n in names if n != BASELINE)] for c in claims]
     id_rows = [[k, f"{r['true']:.6g}", f"{r['identified']:.6g}",
                 "n/a" if r["rel_error"] is None else f"{100 * r['rel_error']:+.3f} %",
                 r["source"]] for k, r in identified["parameters"].items()]
@@ -183,8 +180,8 @@ def write_report(out: pathlib.Path, runs: dict[str, dict[str, RunResult]],
             "<h1>gantry-twin report</h1><p>Produced by <code>gantry-twin report</code> on the "
             "Table I twin.</p><h2>The paper's claims</h2>"
             + _table_html(claim_rows, ["claim", "paper", *names,
-                                       *(f"{n} vs independent" for n in names
-                                         if n != "independent")])
+                                       *(f"{n} vs {BASELINE}" for n in names
+                                         if n != BASELINE)])
             + "<h2>Identified against true</h2>"
             + _table_html(id_rows, ["parameter", "true", "identified", "error", "from"])
             + images)

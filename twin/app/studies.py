@@ -12,7 +12,10 @@ from typing import Any
 
 import numpy as np
 
+from gantry_twin.controllers import CANDIDATE
+from gantry_twin.twin.metrics import relative_reduction
 from gantry_twin.twin.study import Study
+from gantry_twin.twin.units import Unit, metric_unit
 
 from .cli_support import InputError
 
@@ -27,11 +30,16 @@ KEY_METRICS = {"point_to_point": ("peak_tracking_error_m", "peak_sync_error_m",
                                   "settling_from_start_s"),
                "ballbar": ("max_radius_error_m", "mean_radius_error_m")}
 """The metrics a study's figures and markdown show, by scenario kind."""
-_LABELS = {"peak_tracking_error_m": ("peak tracking error", "µm", 1e6),
-           "peak_sync_error_m": ("peak synchronisation error", "µm", 1e6),
-           "settling_from_start_s": ("move and settle time", "ms", 1e3),
-           "max_radius_error_m": ("ballbar max radius error", "µm", 1e6),
-           "mean_radius_error_m": ("ballbar mean radius error", "µm", 1e6)}
+_NAMES = {"peak_tracking_error_m": "peak tracking error",
+          "peak_sync_error_m": "peak synchronisation error",
+          "settling_from_start_s": "move and settle time",
+          "max_radius_error_m": "ballbar max radius error",
+          "mean_radius_error_m": "ballbar mean radius error"}
+"""What the summaries call the key metrics; their units are the metric keys' own."""
+
+
+def _unit(metric: str) -> Unit:
+    return metric_unit(metric)[1]
 
 
 def _kinds(rows: Sequence[dict[str, Any]]) -> dict[str, str]:
@@ -55,7 +63,7 @@ def summary_markdown(study: Study, summary: dict[str, Any], rows: Sequence[dict[
     for scenario, entry in summary["scenarios"].items():
         metrics = [m for m in KEY_METRICS[kinds.get(scenario, "point_to_point")]
                    if m in entry["metrics"]]
-        header = " | ".join(_LABELS[m][0] + f" ({_LABELS[m][1]})" for m in metrics)
+        header = " | ".join(f"{_NAMES[m]} ({_unit(m).label})" for m in metrics)
         lines += [f"`{scenario}`, median [5 %, 95 %] over the cases; against the baseline: "
                   "median reduction, and the share of cases it wins:\n",
                   f"| controller | {header} |", "| --- |" + " --- |" * len(metrics)]
@@ -69,7 +77,7 @@ def summary_markdown(study: Study, summary: dict[str, Any], rows: Sequence[dict[
 
 
 def claims_markdown(study: Study, rows: Sequence[dict[str, Any]],
-                    candidate: str = "decoupled") -> str:
+                    candidate: str = CANDIDATE) -> str:
     """The paper's claims over the study's cases: ``candidate``'s reduction against the
     baseline, median [5 %, 95 %], and the share of cases in which it meets the claim."""
     from .paper import CLAIMS
@@ -90,14 +98,14 @@ def claims_markdown(study: Study, rows: Sequence[dict[str, Any]],
             ours, base = value.get((case, candidate)), value.get((case, baseline))
             if ours is None or base is None:
                 continue
-            a, b = ours.get(claim.metric), base.get(claim.metric)
-            if a is not None and b:
-                reductions.append(1.0 - a / b)
+            gain = relative_reduction(base.get(claim.metric), ours.get(claim.metric))
+            if gain is not None:
+                reductions.append(gain)
         if not reductions:
             lines.append(f"| {claim.label} | {claim.paper} | n/a | n/a |")
             continue
         r = np.array(reductions)
-        met = np.mean(r > claim.target) if claim.target > 0 else np.mean(r > 0)
+        met = np.mean(claim.met_by(r))
         lines.append(f"| {claim.label} | {claim.paper} | {np.median(r):+.1%} "
                      f"[{np.quantile(r, 0.05):+.1%}, {np.quantile(r, 0.95):+.1%}] | "
                      f"{met:.0%} of {len(r)} |")
@@ -114,9 +122,9 @@ def _ranges(ranges: Sequence[Sequence[int]], shown: int = 20) -> str:
 def _cell(stats: dict[str, Any], metric: str) -> str:
     if not stats.get("n"):
         return "n/a"
-    scale = _LABELS[metric][2]
-    text = (f"{_num(stats['median'] * scale)} [{_num(stats['q05'] * scale)}, "
-            f"{_num(stats['q95'] * scale)}]")
+    unit = _unit(metric)
+    text = (f"{_num(unit(stats['median']))} [{_num(unit(stats['q05']))}, "
+            f"{_num(unit(stats['q95']))}]")
     if "reduction" in stats:
         text += (f"; {stats['reduction']['median']:+.0%}, wins "
                  f"{stats['beats_baseline']:.0%}")
@@ -142,8 +150,8 @@ def write_figures(study: Study, rows: Sequence[dict[str, Any]], folder: pathlib.
     ok = [r for r in rows if r.get("status") == "ok"]
     for scenario, kind in _kinds(rows).items():
         for metric in KEY_METRICS[kind]:
-            label, unit, scale = _LABELS[metric]
-            data = [[r[metric] * scale for r in ok if r["scenario"] == scenario
+            unit = _unit(metric)
+            data = [[unit(r[metric]) for r in ok if r["scenario"] == scenario
                      and r["controller"] == c and r.get(metric) is not None]
                     for c in study.controllers]
             if not any(data):
@@ -158,7 +166,7 @@ def write_figures(study: Study, rows: Sequence[dict[str, Any]], folder: pathlib.
             ax.yaxis.set_major_formatter(plain)
             ax.yaxis.set_minor_formatter(plain if _decades(data) < 1.5 else
                                          matplotlib.ticker.NullFormatter())
-            ax.set_ylabel(f"{label} ({unit})")
+            ax.set_ylabel(f"{_NAMES[metric]} ({unit.label})")
             ax.set_title(f"{study.name}: {scenario}", fontsize=10)
             ax.grid(alpha=0.3, which="both")
             written.append(_save(fig, folder / f"{scenario}_{metric}_box.png", plt))
@@ -188,7 +196,8 @@ def _reduction_figures(study: Study, ok: Sequence[dict[str, Any]], scenario: str
         others = [c for c in varied if c != column]
         fig, ax = plt.subplots(figsize=(6, 3.6))
         for name in study.controllers[1:]:
-            points = sorted((r[column] / nominal - 1.0, 1.0 - r[metric] / base[r["case"]])
+            points = sorted((r[column] / nominal - 1.0, relative_reduction(base[r["case"]],
+                                                                            r[metric]))
                             for r in ok if r["scenario"] == scenario and r["controller"] == name
                             and r.get(metric) is not None and r["case"] in base
                             and not (one_at_a_time and _varied(study, r, others)))
@@ -199,7 +208,7 @@ def _reduction_figures(study: Study, ok: Sequence[dict[str, Any]], scenario: str
         ax.axhline(0.0, color="grey", lw=0.7)
         ax.set_xlabel(f"{'model' if kind == 'model' else 'machine'} {symbol} error (%)")
         ax.set_ylabel(f"reduction vs {baseline} (%)")
-        ax.set_title(f"{_LABELS[metric][0]}: {study.name}, {scenario}", fontsize=10)
+        ax.set_title(f"{_NAMES[metric]}: {study.name}, {scenario}", fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
         written.append(_save(fig, folder / f"{scenario}_{metric}_vs_{column}.png", plt))

@@ -19,14 +19,15 @@ from typing import Any
 
 import numpy as np
 
+from gantry_twin.controllers import BASELINE, CANDIDATE
 from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.twin.study import Study, load_study, run_case
 
 __all__ = ["BENCH_STUDY", "run_study_bench"]
 
-BENCH_STUDY = """name = "bench"
+BENCH_STUDY = f"""name = "bench"
 scenarios = ["p2p-sync"]
-controllers = ["independent", "decoupled"]
+controllers = ["{BASELINE}", "{CANDIDATE}"]
 [model]
 m_h = [-0.3, -0.25, -0.2, -0.15, -0.1, -0.05, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3]
 """

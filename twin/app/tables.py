@@ -6,7 +6,8 @@ import textwrap
 from collections.abc import Sequence
 from typing import Any
 
-from gantry_twin.controllers import Controller
+from gantry_twin.controllers import BASELINE, CANDIDATE, Controller
+from gantry_twin.twin.units import MM, MS, NM, UM, US, metric_unit
 
 __all__ = [
     "format_metric",
@@ -50,29 +51,17 @@ def format_value(value: Any) -> str:
     return str(value)
 
 
-_UNITS = (("_m", "µm", 1e6), ("_s", "ms", 1e3), ("_rad", "µrad", 1e6), ("_N", "N", 1.0))
-"""Metric key suffix (SI) -> engineering unit and scale, as the paper reports them."""
-
-
-def metric_unit(key: str) -> tuple[str, str, float]:
-    """(name, unit, scale) of a metric key: ``peak_sync_error_m`` -> (peak sync error, µm, 1e6)."""
-    for suffix, unit, scale in _UNITS:
-        if key.endswith(suffix):
-            return key[: -len(suffix)].replace("_", " "), unit, scale
-    return key.replace("_", " "), "", 1.0
-
-
 def format_metric(key: str, value: Any, digits: int = 4) -> str:
     """A metric's value in its engineering unit (``digits`` significant), without the unit."""
     if isinstance(value, float) and not isinstance(value, bool):
-        return f"{value * metric_unit(key)[2]:.{digits}g}"
+        return f"{metric_unit(key)[1](value):.{digits}g}"
     return format_value(value)
 
 
 def metric_label(key: str) -> str:
     """``peak sync error (µm)``."""
-    name, unit, _ = metric_unit(key)
-    return f"{name} ({unit})" if unit else name
+    name, unit = metric_unit(key)
+    return f"{name} ({unit.label})" if unit.label else name
 
 
 def print_metrics(metrics: dict[str, Any]) -> None:
@@ -121,13 +110,12 @@ def print_claims(rows: Sequence[dict[str, Any]]) -> None:
     for row in rows:
         values, key = row["values"], row["metric"]
         holds = {True: "yes", False: "no", None: "n/a"}[row["holds"]]
-        unit = metric_unit(key)[1]
+        unit = metric_unit(key)[1].label
         table.append((row["claim"], _short_claim(row["paper"]),
-                      format_metric(key, values["independent"], 3) + f" {unit}",
-                      format_metric(key, values["decoupled"], 3) + f" {unit}",
+                      format_metric(key, values[BASELINE], 3) + f" {unit}",
+                      format_metric(key, values[CANDIDATE], 3) + f" {unit}",
                       _percent(row["reduction_vs_independent"]), holds))
-    print_table(table, header=("claim", "paper", "independent", "decoupled", "reduction",
-                               "holds"))
+    print_table(table, header=("claim", "paper", BASELINE, CANDIDATE, "reduction", "holds"))
 
 
 def _short_claim(words: str) -> str:
@@ -139,7 +127,7 @@ def _short_claim(words: str) -> str:
 
 
 def print_claim_reductions(rows: Sequence[dict[str, Any]]) -> None:
-    """Every built-in's reduction against ``independent`` on each claim's metric.
+    """Every built-in's reduction against the baseline on each claim's metric.
 
     Three controllers a table, so the lines stay within 100 columns.
     """
@@ -147,7 +135,7 @@ def print_claim_reductions(rows: Sequence[dict[str, Any]]) -> None:
     for first in range(0, len(names), 3):
         group = names[first:first + 3]
         print_table([(row["claim"], *(_percent(row["reductions"][n]) for n in group))
-                     for row in rows], header=("reduction against independent", *group))
+                     for row in rows], header=(f"reduction against {BASELINE}", *group))
 
 
 def print_claim_columns(exact: Sequence[dict[str, Any]], real: Sequence[dict[str, Any]],
@@ -174,18 +162,18 @@ def print_maps(document: dict[str, Any]) -> None:
     rows = []
     for axis, entry in document["cogging"].items():
         true = entry.get("true", {})
-        rows.append((f"{axis} detent", f"pitch {entry['pitch_m'] * 1e3:.3f} mm, "
+        rows.append((f"{axis} detent", f"pitch {MM(entry['pitch_m']):.3f} mm, "
                      f"{entry['amplitude_N']:.3f} N, phase {entry['phase_rad']:+.3f} rad"
                      + _significance(document, "cogging", axis)
-                     + (f" (true {true['pitch_m'] * 1e3:.3f} mm, {true['amplitude_N']:.3f} N,"
+                     + (f" (true {MM(true['pitch_m']):.3f} mm, {true['amplitude_N']:.3f} N,"
                         f" {true['phase_rad']:+.3f})" if true else "")))
     for axis, entry in document["friction"].items():
         true = entry.get("true", {})
         rows.append((f"{axis} friction", f"mean {entry['mean_N']:.2f} N, ripple "
-                     f"{100 * entry['amplitude']:.2f} % over {entry['wavelength_m'] * 1e3:.1f} mm"
+                     f"{100 * entry['amplitude']:.2f} % over {MM(entry['wavelength_m']):.1f} mm"
                      + _significance(document, "friction", axis)
                      + (f" (true {100 * true['amplitude']:.2f} % over "
-                        f"{true['wavelength_m'] * 1e3:.1f} mm)" if true else "")))
+                        f"{MM(true['wavelength_m']):.1f} mm)" if true else "")))
     for kind, label in (("cogging", "detent"), ("friction", "friction ripple")):
         for axis, test in document.get("significance", {}).get(kind, {}).items():
             if not test["kept"]:
@@ -195,13 +183,13 @@ def print_maps(document: dict[str, Any]) -> None:
         rows.append((f"{axis} LuGre", _lugre_text(entry)
                      + (f" (true {_lugre_text(entry['true'])})" if "true" in entry else "")))
     if document.get("drive", {}).get("lead_s"):
-        rows.append(("feedforward lead", f"{document['drive']['lead_s'] * 1e6:.0f} us"))
+        rows.append(("feedforward lead", f"{US(document['drive']['lead_s']):.0f} us"))
     print_table(rows)
 
 
 def _lugre_text(entry: dict[str, Any]) -> str:
     return (f"static x{entry['static_ratio']:.3f}, Stribeck "
-            f"{entry['stribeck_m_s'] * 1e3:.2f} mm/s, sigma0 {entry['stiffness_N_m']:.3g} N/m, "
+            f"{MM(entry['stribeck_m_s']):.2f} mm/s, sigma0 {entry['stiffness_N_m']:.3g} N/m, "
             f"sigma1 {entry['damping_N_s_m']:.3g} N s/m")
 
 
@@ -224,12 +212,12 @@ def print_fidelity(report: dict[str, Any]) -> None:
     rows.append(("loop closure angle", f"{report['loop_closure_angle_rad']:.2e} rad"))
     for entry in report["stick_slip_error"]:
         rows.append((f"{entry['axis']} sine through reversals, max |q - exact|",
-                     f"{entry['ideal_m'] * 1e6:.4f} um (MuJoCo soft frictionloss: "
-                     f"{entry['soft_m'] * 1e6:.2f} um)"))
+                     f"{UM(entry['ideal_m']):.4f} um (MuJoCo soft frictionloss: "
+                     f"{UM(entry['soft_m']):.2f} um)"))
     for entry in report["creep"]:
         rows.append((f"{entry['axis']} creep at {entry['fraction']} c_c in 1.5 s",
-                     f"{entry['ideal_m'] * 1e9:.3f} nm (MuJoCo soft frictionloss: "
-                     f"{entry['soft_m'] * 1e9:.1f} nm)"))
+                     f"{NM(entry['ideal_m']):.3f} nm (MuJoCo soft frictionloss: "
+                     f"{NM(entry['soft_m']):.1f} nm)"))
     print_table(rows)
 
 
@@ -251,8 +239,8 @@ def print_bench(result: dict[str, Any]) -> None:
         ("native timer compiled, cold / cached",
          f"{result['compile_cold_s']:.2f} s / {result['compile_cached_s']:.2f} s"),
         ("steps per measurement", f"{result['steps']}, best of {result['repeats']}"),
-        ("headless p2p-sync run", f"{result['headless_run_s'] * 1e3:.1f} ms"),
-        ("+ writing its Rerun recording", f"{result['recording_s'] * 1e3:.1f} ms "
+        ("headless p2p-sync run", f"{MS(result['headless_run_s']):.1f} ms"),
+        ("+ writing its Rerun recording", f"{MS(result['recording_s']):.1f} ms "
                                           f"({100 * result['recording_overhead']:.0f} %)"),
         ("integrator, timestep", f"{result['integrator']}, {result['timestep_s']:g} s"),
     ]
@@ -325,8 +313,8 @@ def print_validation(result: dict[str, dict[str, Any]]) -> None:
     rows = []
     for controller, entry in result.items():
         for signal in entry["nrms_difference"]:
-            rows.append((controller, signal, f"{1e6 * entry['peak_twin_m'][signal]:.3f}",
-                         f"{1e6 * entry['peak_model_m'][signal]:.3f}",
+            rows.append((controller, signal, f"{UM(entry['peak_twin_m'][signal]):.3f}",
+                         f"{UM(entry['peak_model_m'][signal]):.3f}",
                          f"{100 * entry['nrms_difference'][signal]:.1f} %"))
     print_table(rows, header=("controller", "error", "twin peak um", "model peak um",
                               "NRMS difference"))

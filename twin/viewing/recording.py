@@ -25,6 +25,7 @@ import rerun.blueprint as rrb
 
 from gantry_twin.models import GantryParameters
 from gantry_twin.twin.session import RunResult
+from gantry_twin.twin.units import UM, URAD, YAW_GAIN, metric_unit
 
 from .fits import fit_views, send_identification
 from .palette import controller_color
@@ -32,8 +33,6 @@ from .palette import controller_color
 __all__ = ["BALLBAR_GAIN", "YAW_GAIN", "scratch_recording", "spawn_viewer", "write_recording",
            "write_validation"]
 
-YAW_GAIN = 1000.0
-"""How much the 3D scene exaggerates the yaw (it is micro-radians)."""
 BALLBAR_GAIN = 1e5
 """Radius-error amplification of every ballbar plot (viewer and report): 1 µm draws as 0.1 m,
 the circle's own radius, so the 0.1-10 µm errors of the twin are legible around it."""
@@ -96,17 +95,13 @@ def _send_scene(rec: rr.RecordingStream, prefix: str, run: RunResult, yaw_gain: 
 
 def _send_ballbar(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
     """The tool point's radius error, amplified, around the reference circle (2D)."""
-    from gantry_twin.twin.metrics import tool_point
+    from gantry_twin.twin.metrics import radius_error
 
-    scenario, recording = run.scenario, run.recording
-    cx, cy = scenario.center
-    ref = recording.reference
-    moving = (recording.time >= ref.motion_start) & (recording.time <= ref.motion_end)
-    tool = tool_point(recording.position[moving], run.params.L_b)
-    dx, dy = tool[:, 0] - cx, tool[:, 1] - cy
-    r = np.hypot(dx, dy)
-    drawn = scenario.radius + BALLBAR_GAIN * (r - scenario.radius)
-    path = np.column_stack([drawn * dx / r, drawn * dy / r])
+    scenario = run.scenario
+    trace = radius_error(run.recording, scenario.center, scenario.radius, run.params.L_b)
+    drawn = trace.amplified(BALLBAR_GAIN)
+    path = np.column_stack([drawn * trace.offset[:, 0] / trace.distance,
+                            drawn * trace.offset[:, 1] / trace.distance])
     rec.log(f"{prefix}/ballbar/path", rr.LineStrips2D([path], radii=[0.0005],
                                                       colors=[_rgb(run.controller.name)]),
             static=True)
@@ -135,23 +130,25 @@ def write_validation(path: str | pathlib.Path, validation: dict[str, Any]) -> No
                     entity = f"validate/{controller}/{signal}/{source}"
                     rec.log(entity, rr.SeriesLines(names=source), static=True)
                     rr.send_columns(entity, indexes=index, recording=rec,
-                                    columns=rr.Scalars.columns(scalars=1e6 * values))
+                                    columns=rr.Scalars.columns(scalars=UM(values)))
     finally:
         rec.flush()
         rec.disconnect()
 
 
 def _series(run: RunResult) -> dict[str, dict[str, np.ndarray]]:
+    from gantry_twin.twin.metrics import sync_error
+
     recording = run.recording
-    error = recording.tracking_error * 1e6
+    error = UM(recording.tracking_error)
     reference = recording.reference.position[: recording.ticks]
-    sync = (recording.sync_error - (reference[:, 0] - reference[:, 1])) * 1e6
+    sync = UM(sync_error(recording))
     return {
         "errors": {"X1": error[:, 0], "X2": error[:, 1], "Y": error[:, 2]},
         "sync": {"sync": sync},
         "log": {"X1": np.log10(np.maximum(np.abs(error[:, 0]), _LOG_FLOOR_UM)),
                 "sync": np.log10(np.maximum(np.abs(sync), _LOG_FLOOR_UM))},
-        "yaw": {"yaw": recording.yaw * 1e6},
+        "yaw": {"yaw": URAD(recording.yaw)},
         "forces": {"F1": recording.force[:, 0], "F2": recording.force[:, 1],
                    "Fy": recording.force[:, 2]},
         "reference": {"X1": reference[:, 0], "X2": reference[:, 1], "Y": reference[:, 2]},
@@ -189,18 +186,17 @@ def _send_toolpath(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None
 
 def _metrics_markdown(runs: Sequence[RunResult]) -> str:
     """The runs' main metrics in engineering units, as a markdown table."""
-    keys = [("peak_tracking_error_m", "peak tracking error (µm)", 1e6),
-            ("peak_sync_error_m", "peak X1 - X2 error (µm)", 1e6),
-            ("settling_from_start_s", "move and settle (ms)", 1e3),
-            ("peak_force_N", "peak X1/X2 force (N)", 1.0),
-            ("max_radius_error_m", "ballbar max radius error (µm)", 1e6),
-            ("iso_circular_deviation_m", "ISO 230-4 G (µm)", 1e6)]
-    present = [k for k in keys if k[0] in runs[0].metrics]
-    lines = ["| controller | " + " | ".join(label for _, label, _ in present) + " |",
+    names = {"peak_tracking_error_m": "peak tracking error",
+             "peak_sync_error_m": "peak X1 - X2 error", "settling_from_start_s": "move and settle",
+             "peak_force_N": "peak X1/X2 force", "max_radius_error_m": "ballbar max radius error",
+             "iso_circular_deviation_m": "ISO 230-4 G"}
+    present = [key for key in names if key in runs[0].metrics]
+    lines = ["| controller | " + " | ".join(f"{names[key]} ({metric_unit(key)[1].label})"
+                                            for key in present) + " |",
              "| --- |" + " --- |" * len(present)]
     for run in runs:
-        cells = [("n/a" if run.metrics.get(key) is None else f"{run.metrics[key] * scale:.4g}")
-                 for key, _, scale in present]
+        cells = [("n/a" if run.metrics.get(key) is None
+                  else f"{metric_unit(key)[1](run.metrics[key]):.4g}") for key in present]
         fault = f" (fault: {run.recording.fault.name})" if run.recording.fault else ""
         lines.append(f"| {run.controller.name}{fault} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
