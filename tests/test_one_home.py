@@ -144,7 +144,8 @@ def test_the_claim_rule_is_the_same_for_the_paper_and_the_studies(share: float) 
             row[claim.metric] = value
     text = studies.claims_markdown(study, list(rows_by_case.values()))  # type: ignore[arg-type]
     for claim, row in zip(CLAIMS, rows, strict=True):
-        assert row["holds"] == bool(claim.met_by(1.0 - share))
+        # "more than 50 % lower": a reduction of exactly the target does not meet it
+        assert row["holds"] == bool(claim.met_by(1.0 - share)) == (1.0 - share > claim.target)
         line = next(x for x in text.splitlines() if x.startswith(f"| {claim.label} |"))
         assert line.endswith(f"| {100 if row['holds'] else 0}% of 1 |")
 
