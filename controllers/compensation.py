@@ -32,12 +32,11 @@ from gantry_twin.models.laws import coulomb_friction, detent_force, friction_rip
 from gantry_twin.models.realism import LuGre
 from gantry_twin.models.validation import NON_NEGATIVE, POSITIVE, check_number, read_toml
 
-from .base import Controller
+from .base import AXES, DEFAULT_CONTROL_RATE_HZ, Controller
 
 __all__ = ["AXES", "LUGRE_KEYS", "Compensated", "Compensation", "CompensationFileError",
            "DetentMap", "FrictionMap", "load_compensation", "lugre_table", "save_compensation"]
 
-AXES = ("X1", "X2", "Y")
 LUGRE_KEYS = {"static_ratio": "static_ratio", "stribeck_m_s": "stribeck_velocity",
               "stiffness_N_m": "bristle_stiffness", "damping_N_s_m": "bristle_damping"}
 """A compensation file's ``[lugre.AXIS]`` keys (the unit in each name) and the
@@ -148,7 +147,7 @@ class Compensated:
     """
 
     def __init__(self, controller: Controller, compensation: Compensation,
-                 params: GantryParameters, dt: float = 1e-4) -> None:
+                 params: GantryParameters, dt: float = 1.0 / DEFAULT_CONTROL_RATE_HZ) -> None:
         self._controller = controller
         self.name = controller.name
         self.loops = getattr(controller, "loops", ())
