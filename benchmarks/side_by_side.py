@@ -37,8 +37,8 @@ def _tree(commit: str, folder: pathlib.Path) -> pathlib.Path:
     subprocess.run(["tar", "-x", "-C", str(source)], input=archive, check=True)
     package = folder / "path" / "gantry_twin"
     package.mkdir(parents=True)
-    for name in ("__init__.py", "py.typed"):
-        (package / name).symlink_to(source / "api" / name)
+    for file in (source / "api").iterdir():
+        (package / file.name).symlink_to(file)
     for name in _PACKAGES:
         (package / name).symlink_to(source / name)
     return folder / "path"
@@ -59,12 +59,18 @@ def _run(args: list[str], path: pathlib.Path, out: pathlib.Path) -> tuple[float,
         subprocess.run(["rm", "-rf", str(out / "sweep")], check=True)
     cpu = _children_cpu()
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "gantry_twin.twin.app.cli", *args], env=env,
+    done = subprocess.run([sys.executable, "-m", _entry(path), *args], env=env,
                           capture_output=True, text=True, check=False)
     elapsed = time.perf_counter() - start
     if done.returncode != 0:
         raise RuntimeError(f"{' '.join(args)} exited {done.returncode}: {done.stderr[-500:]}")
     return elapsed, _children_cpu() - cpu
+
+
+def _entry(path: pathlib.Path) -> str:
+    """The tree's command-line module (it moved from twin/app/cli.py to api/cli.py)."""
+    return "gantry_twin.cli" if (path / "gantry_twin" / "cli.py").exists() else \
+        "gantry_twin.twin.app.cli"
 
 
 def _children_cpu() -> float:

@@ -5,12 +5,13 @@ only; the campaign recovers every Table I parameter with a noise standard
 error, a bias bound and the 95 % interval of both.
 """
 
-from .bench import Bench, SaturationError
+from .bench import Bench
 from .campaign import EXPERIMENTS, Campaign, run_campaign
 from .comparison import comparison
 from .experiments import Experiment, ExperimentResult
 from .fit import Estimate, Fit, least_squares
 from .program import Move, Phase, Program
+from .session import Identification, identify
 from .signals import Signals
 
 __all__ = [
@@ -21,12 +22,13 @@ __all__ = [
     "Experiment",
     "ExperimentResult",
     "Fit",
+    "Identification",
     "Move",
     "Phase",
     "Program",
-    "SaturationError",
     "Signals",
     "comparison",
+    "identify",
     "least_squares",
     "run_campaign",
 ]

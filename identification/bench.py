@@ -4,20 +4,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
 
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, IndependentAxis
 from gantry_twin.controllers.compensation import Compensation
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import Drive
 from gantry_twin.twin import GantryTwin, Recording, simulate
-from gantry_twin.twin.supervision import saturated_time
+from gantry_twin.twin.supervision import RunFaultError, SaturationError, saturated_time
 
 from .program import Program
 from .signals import Signals
 from .windows import without_detent
 
-__all__ = ["Bench", "RunFaultError", "SaturationError"]
+__all__ = ["Bench"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -117,16 +116,3 @@ class Bench:
         half = self.rail_spacing / 2.0
         step = half * (math.sin(theta_to) - math.sin(theta_from))
         return step, -step, 0.0
-
-
-class SaturationError(RuntimeError):
-    """A motor reached its force limit: the experiment's amplitudes were too large."""
-
-
-class RunFaultError(RuntimeError):
-    """An identification run stopped on a fault (a diverged machine, a limit, a signal)."""
-
-    def __init__(self, what: str, fault: Any) -> None:
-        super().__init__(f"{what} faulted: {fault.name} at t = {fault.time:.4f} s: "
-                         f"{fault.reason}")
-        self.fault = fault

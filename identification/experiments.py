@@ -33,15 +33,14 @@ import scipy.signal
 from gantry_twin.twin import Recording
 
 from . import excitations
-from .bench import Bench, RunFaultError, SaturationError
+from .bench import Bench
 from .fit import Estimate, Fit, least_squares
 from .program import Program
 from .signals import Signals, coulomb_sign
 from .windows import oscillation_columns, phases, ringing_frequency
 from .windows import rows as _rows
 
-__all__ = ["EXPERIMENTS", "Bench", "Experiment", "ExperimentResult", "Known", "RunFaultError",
-           "SaturationError", "Selection"]
+__all__ = ["EXPERIMENTS", "Bench", "Experiment", "ExperimentResult", "Known", "Selection"]
 
 Known = Mapping[str, float]
 """Values from earlier experiments, by Table I symbol (k_b = k_b1 + k_b2 ...)."""

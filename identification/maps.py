@@ -35,8 +35,9 @@ from gantry_twin.controllers import IndependentAxis
 from gantry_twin.controllers.compensation import AXES, Compensation, DetentMap, FrictionMap
 from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.twin import simulate
+from gantry_twin.twin.supervision import RunFaultError
 
-from .bench import Bench, RunFaultError
+from .bench import Bench
 from .spectral import LEVEL, harmonic_p_value, strongest_peak
 
 __all__ = ["MAP_SPEED_M_S", "MapFits", "identify_maps"]

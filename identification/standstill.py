@@ -22,8 +22,9 @@ import numpy as np
 from gantry_twin.controllers import IndependentAxis
 from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.twin import simulate
+from gantry_twin.twin.supervision import RunFaultError
 
-from .bench import Bench, RunFaultError
+from .bench import Bench
 from .signals import applied_force
 
 __all__ = ["AMPLITUDE_N", "LINES_HZ", "bristles"]

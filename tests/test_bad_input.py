@@ -12,9 +12,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from gantry_twin.cli import main
 from gantry_twin.models import TABLE_I, load_parameters
 from gantry_twin.models.realism import PAPER_REALISM_TOML, load_realism, parse_realism
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.scenarios import load_scenario
 
 P2P = {"name": "mine", "kind": "point_to_point", "start": [-0.1, 0.0], "end": [0.1, 0.05],

@@ -12,8 +12,8 @@ import mujoco
 import pytest
 from conftest import other_machine
 
+from gantry_twin.cli import main
 from gantry_twin.models import TABLE_I, save_parameters
-from gantry_twin.twin.app.cli import main
 
 REQUIRED_METRICS = ("peak_tracking_error_m", "peak_sync_error_m", "peak_y_error_m",
                     "peak_force_N")

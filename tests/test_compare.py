@@ -7,9 +7,9 @@ import pathlib
 
 import pytest
 
+from gantry_twin.cli import main
 from gantry_twin.controllers import CONTROLLERS
 from gantry_twin.models import TABLE_I
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.app.paper import CLAIMS, claims_table, run_experiments
 from gantry_twin.twin.compare import compare, reduction
 from gantry_twin.twin.scenarios import SCENARIOS

@@ -8,6 +8,7 @@ import pathlib
 
 import pytest
 
+from gantry_twin.cli import main
 from gantry_twin.controllers import make_controller
 from gantry_twin.controllers.compensation import (
     Compensated,
@@ -33,7 +34,6 @@ from gantry_twin.models.realism import (
     load_realism,
 )
 from gantry_twin.twin import GantryTwin
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.scenarios import get_scenario
 from gantry_twin.twin.session import run_scenario
 

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 import gantry_twin as gt
+from gantry_twin.cli import main
 from gantry_twin.controllers import CONTROLLERS, Ref
 from gantry_twin.models import TABLE_I, ModalModel, mass_matrix
 from gantry_twin.models.realism import parse_realism
-from gantry_twin.twin.app.cli import main
 
 SCENARIOS = ("p2p-sync", "p2p-diagonal", "ballbar")
 PAPER = parse_realism("paper")

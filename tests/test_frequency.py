@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 from conftest import other_machine
 
+from gantry_twin.cli import main
 from gantry_twin.controllers import CONTROLLERS, make_controller
 from gantry_twin.controllers.matching import crossovers
 from gantry_twin.models import TABLE_I, mass_matrix, yaw_natural_frequency
 from gantry_twin.models.linear import damping_matrix, plant
 from gantry_twin.models.realism import parse_realism
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.frf import Excitation, FrfData, multisine
 from gantry_twin.twin.loops import FIT_DOUBTFUL, disk_margin, loop_margins, rigid_fit
 from gantry_twin.twin.session import measure_loops

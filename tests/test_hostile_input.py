@@ -25,7 +25,7 @@ def _limit() -> None:
 
 
 def _run(*args: str, cwd: pathlib.Path) -> subprocess.CompletedProcess[str]:
-    code = "import sys; from gantry_twin.twin.app.cli import main; sys.exit(main(sys.argv[1:]))"
+    code = "import sys; from gantry_twin.cli import main; sys.exit(main(sys.argv[1:]))"
     env = {**os.environ, "MUJOCO_GL": "disable"}
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
                           timeout=60, preexec_fn=_limit, cwd=cwd, env=env)

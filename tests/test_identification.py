@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from conftest import other_machine
 
+from gantry_twin.cli import main
 from gantry_twin.identification import (
     Bench,
     Campaign,
@@ -21,7 +22,6 @@ from gantry_twin.identification import (
 from gantry_twin.identification.validation import validate_model
 from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
 from gantry_twin.twin import GantryTwin, get_scenario
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.compare import compare
 
 

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from gantry_twin.cli import main
 from gantry_twin.controllers.feedforward import FeedforwardFileError, load_feedforward
 from gantry_twin.controllers.ilc import (
     DEFAULT_Q_CUTOFF_HZ,
@@ -18,7 +19,6 @@ from gantry_twin.controllers.ilc import (
     motor_feedforward,
 )
 from gantry_twin.models import TABLE_I
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.learning import trial_seed
 
 RATE = 10_000.0

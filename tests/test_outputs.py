@@ -12,12 +12,12 @@ import sys
 
 import pytest
 
+from gantry_twin.cli import main
 from gantry_twin.models import TABLE_I, save_parameters
 from gantry_twin.models.realism import PAPER_REALISM_TOML
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.outputs import atomic_output, atomic_text
 
-_CODE = "import sys; from gantry_twin.twin.app.cli import main; sys.exit(main(sys.argv[1:]))"
+_CODE = "import sys; from gantry_twin.cli import main; sys.exit(main(sys.argv[1:]))"
 _SCENARIO = ('name = "mine"\nkind = "point_to_point"\nstart = [-0.1, 0.0]\nend = [0.1, 0.0]\n'
              "v_max = 1.0\na_max = 10.0\njerk_time = 0.01\nsettle_window = 1e-6\n"
              "dwell = 0.05\n")

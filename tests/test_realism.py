@@ -241,7 +241,7 @@ def test_every_controller_runs_the_paper_realism() -> None:
 def test_identification_with_encoder_noise_stays_within_3_percent(tmp_path: pathlib.Path) -> None:
     import json
 
-    from gantry_twin.twin.app.cli import main
+    from gantry_twin.cli import main
 
     out = tmp_path / "identified.json"
     assert main(["identify", "--realism", "encoder", "--seed", "1", "--json", str(out)]) == 0

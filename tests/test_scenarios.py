@@ -7,7 +7,7 @@ import pathlib
 
 import pytest
 
-from gantry_twin.twin.app.cli import main
+from gantry_twin.cli import main
 from gantry_twin.twin.scenarios import SCENARIOS, Ballbar, PointToPoint, load_scenario
 
 P2P = """name = "my-move"

@@ -7,8 +7,8 @@ import pathlib
 import numpy as np
 import pytest
 
+from gantry_twin.cli import main
 from gantry_twin.twin import get_scenario
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.series import SERIES_COLUMNS, read_series
 from gantry_twin.twin.session import run_scenario
 

@@ -19,7 +19,7 @@ import time
 import pytest
 
 RERUN = shutil.which("rerun", path=str(pathlib.Path(sys.executable).parent))
-_CODE = "import sys; from gantry_twin.twin.app.cli import main; sys.exit(main(sys.argv[1:]))"
+_CODE = "import sys; from gantry_twin.cli import main; sys.exit(main(sys.argv[1:]))"
 _HANG_S = 120.0
 """Bound on a wait for an event or an exit: a hang fails the test instead of blocking it."""
 

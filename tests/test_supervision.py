@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from gantry_twin.twin.app.cli import main
+from gantry_twin.cli import main
 from gantry_twin.twin.injection import INJECTIONS
 from gantry_twin.twin.supervision import Limits
 

@@ -17,9 +17,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from gantry_twin.cli import main
 from gantry_twin.models import TABLE_I
 from gantry_twin.twin import sweep
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.compare import compare
 from gantry_twin.twin.scenarios import get_scenario
 from gantry_twin.twin.study import MAX_CASES, StudyFileError, load_study, run_case
@@ -206,7 +206,7 @@ def test_the_largest_study_starts_at_once_and_stops_on_sigterm(tmp_path: pathlib
 
     path = _largest(tmp_path, "m_h = [-0.3, 0.3]")
     out = tmp_path / "out"
-    command = [sys.executable, "-m", "gantry_twin.twin.app.cli", "sweep", str(path), "--out",
+    command = [sys.executable, "-m", "gantry_twin.cli", "sweep", str(path), "--out",
                str(out), "--workers", "1"]
     process = subprocess.Popen(command, env={**os.environ, "MUJOCO_GL": "disable"},
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -377,7 +377,7 @@ controllers = ["independent"]
 m_h = [-0.4, -0.3, -0.2, -0.1, 0.1, 0.2, 0.3, 0.4]
 ''')
     out = tmp_path / "out"
-    command = [sys.executable, "-m", "gantry_twin.twin.app.cli", "sweep", str(path), "--out",
+    command = [sys.executable, "-m", "gantry_twin.cli", "sweep", str(path), "--out",
                str(out), "--workers", "1"]
     env = {**os.environ, "MUJOCO_GL": "disable"}
     process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

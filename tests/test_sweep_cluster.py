@@ -24,8 +24,8 @@ import psutil
 import pyarrow.parquet as pq
 import pytest
 
+from gantry_twin.cli import main
 from gantry_twin.twin import sweep
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.study import load_study, run_case
 from gantry_twin.twin.sweep import run_sweep
 
@@ -180,7 +180,7 @@ def _without_wall(rows: list[dict]) -> list[dict]:
 
 
 def _sweep_command(study: pathlib.Path, out: pathlib.Path, address: str) -> list[str]:
-    return [sys.executable, "-m", "gantry_twin.twin.app.cli", "sweep", str(study), "--out",
+    return [sys.executable, "-m", "gantry_twin.cli", "sweep", str(study), "--out",
             str(out), "--scheduler", address]
 
 

@@ -14,8 +14,8 @@ import sys
 
 import pytest
 
+from gantry_twin.cli import main
 from gantry_twin.twin import sweep
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.study import load_study
 from gantry_twin.twin.sweep import run_sweep
 from gantry_twin.twin.sweep_files import read_rows
@@ -142,7 +142,7 @@ def test_a_file_size_limit_keeps_the_cases_and_leaves_no_half_file(six: tuple,
     def limit() -> None:  # as `ulimit -f 4`: the tables do not fit, a case file would
         resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
 
-    done = subprocess.run([sys.executable, "-m", "gantry_twin.twin.app.cli", "sweep", str(path),
+    done = subprocess.run([sys.executable, "-m", "gantry_twin.cli", "sweep", str(path),
                            "--out", str(out)], capture_output=True, text=True, timeout=300,
                           preexec_fn=limit, env={**os.environ, "MUJOCO_GL": "disable"})
     assert done.returncode == 4, done.stderr
@@ -164,7 +164,7 @@ def test_a_full_disk_while_computing_keeps_what_is_written(six: tuple, tmp_path:
     def limit() -> None:  # a case file (about 850 bytes) does not fit; Dask's own files do
         resource.setrlimit(resource.RLIMIT_FSIZE, (512, 512))
 
-    done = subprocess.run([sys.executable, "-m", "gantry_twin.twin.app.cli", "sweep", str(path),
+    done = subprocess.run([sys.executable, "-m", "gantry_twin.cli", "sweep", str(path),
                            "--out", str(out), "--workers", "1"], capture_output=True, text=True,
                           timeout=300, preexec_fn=limit, env={**os.environ, "MUJOCO_GL": "disable"})
     assert done.returncode == 4, done.stderr

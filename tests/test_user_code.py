@@ -13,8 +13,8 @@ import textwrap
 
 import pytest
 
+from gantry_twin.cli import main
 from gantry_twin.models import TABLE_I, save_parameters
-from gantry_twin.twin.app.cli import main
 
 _USER = """
 import sys, time
@@ -80,7 +80,7 @@ class Spins(Zero):
             except Exception:
                 pass
 """
-_CODE = "import sys; from gantry_twin.twin.app.cli import main; sys.exit(main(sys.argv[1:]))"
+_CODE = "import sys; from gantry_twin.cli import main; sys.exit(main(sys.argv[1:]))"
 
 
 @pytest.fixture

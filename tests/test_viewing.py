@@ -13,10 +13,10 @@ from collections.abc import Sequence
 import numpy as np
 import pytest
 
+from gantry_twin.cli import main
 from gantry_twin.controllers import IndependentAxis
 from gantry_twin.models import TABLE_I
 from gantry_twin.twin import GantryTwin, compute_metrics, get_scenario, simulate
-from gantry_twin.twin.app.cli import main
 from gantry_twin.twin.session import RunResult
 from gantry_twin.twin.viewing import write_recording
 

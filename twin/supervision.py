@@ -28,6 +28,8 @@ __all__ = [
     "MECHANICAL_DESYNC_M",
     "Fault",
     "Limits",
+    "RunFaultError",
+    "SaturationError",
     "Supervisor",
     "Trip",
 ]
@@ -69,6 +71,21 @@ class Trip(Exception):  # noqa: N818 (a trip is what drives call it, not an erro
     def __init__(self, fault: Fault) -> None:
         super().__init__(fault.reason)
         self.fault = fault
+
+
+class RunFaultError(RuntimeError):
+    """A run that must be whole (an identification run, a map traverse) stopped on a
+    fault: a diverged machine, a limit, a signal."""
+
+    def __init__(self, what: str, fault: Fault) -> None:
+        super().__init__(f"{what} faulted: {fault.name} at t = {fault.time:.4f} s: "
+                         f"{fault.reason}")
+        self.fault = fault
+
+
+class SaturationError(RuntimeError):
+    """A motor reached its force limit in a run that must stay below it (an experiment
+    whose amplitudes were too large)."""
 
 
 @dataclasses.dataclass(frozen=True)

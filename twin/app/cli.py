@@ -1,4 +1,6 @@
-"""The ``gantry-twin`` command line.
+"""The ``gantry-twin`` command line: every sub-command's options; the twin's commands
+run from :mod:`.commands`, the others (identify, validate, report, demo) are handed in
+by the entry point, ``gantry_twin.cli`` (so the twin imports no identification).
 
 Exit codes: 0 success, 2 bad input (one line on stderr, no traceback),
 3 a run that faulted (it still writes what it recorded), 4 a study not finished
@@ -12,7 +14,7 @@ import importlib.metadata
 import logging
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NoReturn
 
 from gantry_twin.controllers import CONTROLLERS
@@ -40,7 +42,10 @@ from .cli_support import (
 from .failures import FaultError, design_failure
 from .frequency import stroke_position
 
-__all__ = ["main"]
+__all__ = ["Command", "run_cli"]
+
+Command = Callable[[argparse.Namespace], int]
+"""What a sub-command does with its parsed options; returns the exit code."""
 
 
 _CONTROLLER_HELP = ("a registered controller (" + ", ".join(CONTROLLERS) + ") or your own, "
@@ -159,7 +164,8 @@ def _add_frf(sub: Any) -> None:
     _add_tick_timeout(frf)
 
 
-def _parser() -> _Parser:
+def _parser(handed: Mapping[str, Command]) -> _Parser:
+    """Every sub-command; ``handed``: identify, validate, report and demo."""
     parser = _Parser(prog="gantry-twin",
                      description="gantry-twin: a digital twin of a dual-drive gantry stage "
                                  "(exit codes: 0 done, 2 bad input, 3 a run faulted, "
@@ -210,7 +216,7 @@ def _parser() -> _Parser:
                        commands.cmd_gains))
 
     identify = _command(sub, "identify", "the paper's identification campaign on the twin",
-                        commands.cmd_identify, json_help="write true against identified")
+                        handed["identify"], json_help="write true against identified")
     add_realism_options(identify)
     _add_tick_timeout(identify)
     identify.add_argument("--save-params", metavar="OUT.toml",
@@ -223,10 +229,10 @@ def _parser() -> _Parser:
                                "(takes about six minutes on 2 cores)")
 
     validate = _command(sub, "validate", "the simplified model against the twin (Fig. 3)",
-                        commands.cmd_validate, model=True, json_help="write the comparison as JSON")
+                        handed["validate"], model=True, json_help="write the comparison as JSON")
     _add_viewer(validate)
     report_cmd = _command(sub, "report", "the paper's figures as PNG files and an index page",
-                          commands.cmd_report)
+                          handed["report"])
     report_cmd.add_argument("--out", metavar="DIR", default="report",
                             help="folder to write (default: report)")
     model = _command(sub, "model", "write the twin as a standalone MJCF file", commands.cmd_model)
@@ -245,19 +251,20 @@ def _parser() -> _Parser:
                             "workers")
     bench.add_argument("--workers", type=positive_int, metavar="N",
                        help="workers of --study's local cluster (default: the cores)")
-    _add_viewer(_command(sub, "demo", "the main job on the built-in twin", commands.cmd_demo,
+    _add_viewer(_command(sub, "demo", "the main job on the built-in twin", handed["demo"],
                          machine=False), default="demo.rrd")
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``gantry-twin``; returns the exit code."""
+def run_cli(argv: Sequence[str] | None, handed: Mapping[str, Command]) -> int:
+    """``gantry-twin`` with the arguments ``argv`` (None: the process's) and the
+    sub-commands ``handed`` in (:func:`_parser`); returns the exit code."""
     # MuJoCo's own warnings reach absl's log through dm_control; a run reports
     # them once, as its fault.
     logging.getLogger("absl").setLevel(logging.ERROR)
     interrupt.reset()
     with interrupt.installed():  # before parsing: it imports users' controllers
-        code, stopped = _run_command(argv)
+        code, stopped = _run_command(argv, handed)
         signum = interrupt.received()
     if signum is not None:
         how = (f"stopped {interrupt.GRACE_S:g} s later in code that checks no signal; "
@@ -269,11 +276,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     return code
 
 
-def _run_command(argv: Sequence[str] | None) -> tuple[int, bool]:
+def _run_command(argv: Sequence[str] | None, handed: Mapping[str, Command]
+                 ) -> tuple[int, bool]:
     """(exit code, whether the signal deadline had to stop the command)."""
     args = None
     try:
-        args = _parser().parse_args(argv)
+        args = _parser(handed).parse_args(argv)
         limit = getattr(args, "tick_timeout", interrupt.DEFAULT_TICK_TIMEOUT_S)
         with interrupt.tick_timeout(limit):
             return int(args.func(args)), False
@@ -291,7 +299,3 @@ def _run_command(argv: Sequence[str] | None) -> tuple[int, bool]:
         # The reader (head, less) left early: not a failure of the run.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0, False
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -37,7 +37,6 @@ __all__ = [
     "report_faults",
     "series_path",
     "supervision_options",
-    "sysid_rows",
     "write_json",
     "write_output",
     "write_partial_campaign",
@@ -352,27 +351,3 @@ def believed_params(args: argparse.Namespace) -> GantryParameters | None:
 
 VIEWER_GRACE_S = 2.0
 """How long the viewer must keep running after --spawn to count as started, s."""
-
-
-def sysid_rows(params: GantryParameters, campaign: Any) -> dict[str, Any]:
-    """mujoco.sysid fit beside the paper procedure's values."""
-    try:
-        import mujoco.sysid  # noqa: F401
-        from mujoco.sysid import optimize  # noqa: F401
-    except ImportError:
-        raise InputError("--sysid needs MuJoCo's sysid extra: pip install "
-                         "'gantry-twin[sysid]'") from None
-    from gantry_twin.identification import Bench
-    from gantry_twin.identification.sysid_check import (
-        paper_values,
-        sysid_cross_check,
-        sysid_table,
-    )
-    from gantry_twin.twin.machine import GantryTwin
-
-    print("mujoco.sysid cross-check (starts 30 % off; about six minutes) ...",
-          file=sys.stderr)
-    bench = Bench(GantryTwin(params), params.L_b, params.L_h)
-    result = sysid_cross_check(bench, params, params)
-    return {"rows": sysid_table(result, params, paper_values(campaign)),
-            "iterations": result.iterations, "wall_time_s": result.wall_time_s}

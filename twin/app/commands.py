@@ -1,4 +1,5 @@
-"""What each ``gantry-twin`` sub-command does; ``cli`` parses the options and calls them."""
+"""What the twin's ``gantry-twin`` sub-commands do; ``cli`` parses the options and calls them
+(identify, validate, report and demo need the identification: ``identification.commands``)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,6 @@ import textwrap
 from typing import Any
 
 from gantry_twin.controllers import CONTROLLERS
-from gantry_twin.models import TABLE_I
 from gantry_twin.twin import interrupt
 from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.twin.scenarios import SCENARIOS, get_scenario
@@ -21,35 +21,27 @@ from .cli_support import (
     believed_params,
     check_outputs,
     compensation_option,
-    deliver_recording,
     machine_params,
     realism_options,
     report_faults,
     supervision_options,
-    sysid_rows,
     write_json,
     write_output,
-    write_partial_campaign,
     write_rrd,
     write_series_files,
 )
-from .failures import identification_faults
 from .frequency import measured_crossovers, print_crossovers
 from .learn import feedforward_option  # issue 22: --feedforward FILE
-from .progress import experiments_with_progress, identify_with_progress
+from .progress import experiments_with_progress
 
 __all__ = [
     "cmd_bench",
     "cmd_compare",
-    "cmd_demo",
     "cmd_gains",
-    "cmd_identify",
     "cmd_model",
     "cmd_paper",
-    "cmd_report",
     "cmd_run",
     "cmd_scenarios",
-    "cmd_validate",
     "cmd_verify",
 ]
 
@@ -185,142 +177,6 @@ def cmd_gains(args: argparse.Namespace) -> int:
                             subsequent_indent="  "))
         tables.print_gains(make_controller(name, params, dt, (math.inf,) * 3))
     return 0
-
-
-def cmd_demo(args: argparse.Namespace) -> int:
-    from gantry_twin.identification import comparison
-
-    from .paper import claims_table
-
-    check_outputs(args)
-    print("gantry-twin demo: the paper's three experiments on the Table I twin,\n"
-          "every registered controller against independent-axis control")
-    runs = experiments_with_progress(TABLE_I)
-    tables.print_claims(claims_table(runs))
-    print("\nthe paper's identification campaign on the same twin:")
-    campaign = identify_with_progress(TABLE_I)
-    identified = comparison(campaign, TABLE_I)
-    tables.print_identification(identified)
-    write_rrd(args, [run for by_controller in runs.values() for run in by_controller.values()],
-              by_scenario=True, campaign=campaign, identified=identified)
-    return report_faults([run for by_controller in runs.values() for run in by_controller.values()])
-
-
-def cmd_identify(args: argparse.Namespace) -> int:
-    from gantry_twin.identification import comparison
-    from gantry_twin.models import save_parameters
-
-    check_outputs(args)
-    params = machine_params(args.params)
-    machine = realism_options(args)
-    maps = None
-    if args.save_compensation is not None or machine["realism"].active:
-        with identification_faults():
-            maps, document = _identify_maps(args, params, machine)
-    try:
-        campaign = identify_with_progress(params, **machine,
-                                          compensation=maps)
-    except interrupt.Interrupted as stop:
-        return write_partial_campaign(args, stop)
-    result = comparison(campaign, params)
-    tables.print_identification(result)
-    if maps is not None:
-        result["compensation"] = document
-    if args.sysid:
-        result["sysid"] = sysid_rows(params, campaign)
-        tables.print_sysid(result["sysid"])
-    if args.json is not None:
-        write_json(args.json, result)
-    write_rrd(args, [], campaign=campaign, identified=result)
-    if args.save_params is not None:
-        write_output(args.save_params,
-                     lambda path: save_parameters(campaign.identified, path))
-        print(f"wrote {args.save_params}")
-    return 0
-
-
-def _identify_maps(args: argparse.Namespace, params: Any, machine: dict[str, Any]
-                   ) -> tuple[Any, dict[str, Any]]:
-    """The detent and friction traverses (loops tuned from the nameplate values), first:
-    the campaign's estimators then take the maps into account."""
-    from gantry_twin.controllers.compensation import save_compensation
-    from gantry_twin.identification.experiments import Bench
-    from gantry_twin.identification.maps import significance_lines
-    from gantry_twin.identification.presliding import identify_compensation
-    from gantry_twin.twin.machine import GantryTwin
-
-    twin = GantryTwin(params, **machine)
-    print("detent and friction maps (traverses at 40 mm/s forth and back), friction dynamics "
-          "(moves at 0.25-16 mm/s):", flush=True)
-    compensation, document = identify_compensation(
-        Bench(twin, params.L_b, params.L_h, drive=machine["realism"].drive))
-    tables.print_maps(document)
-    if args.save_compensation is not None:
-        write_output(args.save_compensation, lambda path: save_compensation(
-            compensation, path, "identified by gantry-twin identify: traverses at 40 mm/s, "
-            "moves at 0.25-16 mm/s, the drives' settings\n" + significance_lines(document)))
-        print(f"wrote {args.save_compensation}")
-    print()
-    return compensation, document
-
-
-def cmd_validate(args: argparse.Namespace) -> int:
-    from gantry_twin.identification.validation import validate_model
-
-    check_outputs(args)
-    machine = machine_params(args.params)
-    model = believed_params(args) or identify_with_progress(machine).identified
-    result = validate_model(machine, model)
-    print("simplified model (eqs. 11-17, identified parameters) against the twin, "
-          "p2p-diagonal (Fig. 3)")
-    tables.print_validation(result)
-    if args.json is not None:
-        write_json(args.json, {name: {k: v for k, v in entry.items() if k != "series"}
-                                for name, entry in result.items()})
-    from gantry_twin.twin.viewing import write_validation
-
-    deliver_recording(args, lambda path: write_validation(path, result))
-    return 0
-
-
-def cmd_report(args: argparse.Namespace) -> int:
-    from gantry_twin.identification import comparison
-    from gantry_twin.identification.validation import validate_model
-    from gantry_twin.twin.outputs import moved_into
-
-    from .frequency import bode_figure
-    from .paper import claims_table
-    from .report import write_report
-
-    check_outputs(args)
-    params = machine_params(args.params)
-    runs = experiments_with_progress(params)
-    campaign = identify_with_progress(params)
-    identified = comparison(campaign, params)
-    validation = validate_model(params, campaign.identified)
-    bode = _bode_for_report(params)
-    out = pathlib.Path(args.out)
-    try:
-        with moved_into(out) as staging:  # each file whole, or the old one kept
-            bode_figure(staging / "fig_frf_loops.png", *bode)
-            files = write_report(staging, runs, claims_table(runs), validation, identified)
-    except OSError as error:
-        raise InputError(f"cannot write {args.out}: {error.strerror or error}") from None
-    for path in files:
-        print(f"wrote {out / path.name}")
-    return 0
-
-
-def _bode_for_report(params: Any) -> tuple[list[Any], Any]:
-    """fig_frf_loops.png's data: plant and loops of the baseline and both decoupled tunings."""
-    from gantry_twin.twin.loops import analytic_plant
-    from gantry_twin.twin.session import measure_loops
-
-    results = [measure_loops(name, params=params)
-               for name in ("independent", "decoupled", "decoupled-unmatched")]
-    analytic = analytic_plant(params, 0.0, results[0].data.frequency_hz,
-                              1.0 / DEFAULT_CONTROL_RATE_HZ)
-    return results, analytic
 
 
 def cmd_model(args: argparse.Namespace) -> int:

@@ -21,7 +21,7 @@ class FaultError(RuntimeError):
 @contextlib.contextmanager
 def identification_faults() -> Iterator[None]:
     """A faulted or saturated identification run as a :class:`FaultError`."""
-    from gantry_twin.identification.bench import RunFaultError, SaturationError
+    from gantry_twin.twin.supervision import RunFaultError, SaturationError
 
     try:
         yield

@@ -6,11 +6,8 @@ import sys
 from typing import Any
 
 from gantry_twin.models import GantryParameters
-from gantry_twin.models.realism import EXACT, Realism
 
-from .failures import identification_faults
-
-__all__ = ["experiments_with_progress", "identify_with_progress", "with_progress"]
+__all__ = ["experiments_with_progress", "with_progress"]
 
 
 def with_progress(total: int, description: str, unit: str, work: Any) -> Any:
@@ -38,23 +35,6 @@ def with_progress(total: int, description: str, unit: str, work: Any) -> Any:
             bar.update()
 
         return work(done)
-
-
-def identify_with_progress(params: GantryParameters, realism: Realism = EXACT,
-                           seed: int | None = None, compensation: Any = None) -> Any:
-    """Runs the campaign with a progress bar on stderr; ``compensation``: detent and
-    friction maps identified first, which the estimators then take into account."""
-    from gantry_twin.identification import EXPERIMENTS, Bench, run_campaign
-    from gantry_twin.twin.machine import GantryTwin
-
-    # Noisy encoders: fit 2 ms means (20 ticks), as an engineer filters such data. The
-    # drives' force-loop bandwidth and delay are their settings, known like their ratings.
-    interval = 1 if realism.encoder is None else 20
-    bench = Bench(GantryTwin(params, realism=realism, seed=seed), params.L_b, params.L_h,
-                  interval=interval, compensation=compensation, drive=realism.drive)
-    with identification_faults():
-        return with_progress(len(EXPERIMENTS), "identification", "experiment",
-                             lambda done: run_campaign(bench, progress=done))
 
 
 def experiments_with_progress(params: GantryParameters,

@@ -1,0 +1,24 @@
+"""The ``gantry-twin`` entry point: the twin's command line (``twin.app.cli``) with the
+sub-commands that need the identification (``identification.commands``) handed in.
+
+Run it as ``gantry-twin ...`` or ``python -m gantry_twin.cli ...``.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from gantry_twin.identification.commands import COMMANDS
+from gantry_twin.twin.app.cli import run_cli
+
+__all__ = ["main"]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``gantry-twin``; returns the exit code (see ``twin.app.cli``)."""
+    return run_cli(argv, COMMANDS)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
