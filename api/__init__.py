@@ -8,140 +8,128 @@ Everything a study needs, from one import::
     comparison = gt.compare(gt.get_scenario("ballbar"), ["independent", "decoupled"])
 
 - parameter sets: :data:`TABLE_I`, :class:`GantryParameters`, :func:`load_parameters`;
-- realism: :class:`Realism`, :func:`parse_realism`, :data:`EXACT`;
+- realism: :class:`Realism` and its phenomena (:class:`Encoder`, :class:`Cogging`, ...),
+  :func:`parse_realism`, :data:`EXACT`;
 - scenarios: :data:`SCENARIOS`, :func:`get_scenario`, :func:`load_scenario`;
 - the twin: :class:`GantryTwin`, :func:`simulate`, :class:`Recording`;
-- runs: :func:`run_scenario` (a controller name or instance), :func:`compare`;
+- runs: :func:`run_scenario` (a controller name or instance), :func:`compare`, with
+  their :class:`Limits`, :class:`Injection`, :class:`Compensation`; :func:`measure_loops`
+  (plant and loops in the frequency domain); studies: :func:`load_study`;
 - metrics: :func:`compute_metrics`, :func:`circle_metrics`;
+- identification: :func:`identify` (also under realism, its maps first), the campaign
+  :func:`run_campaign` on a :class:`Bench`;
 - controllers: the registry :data:`CONTROLLERS`, :func:`register`,
   :func:`make_controller`, and the kit a control law is made of (:class:`Ref`,
   :class:`Meas`, :class:`Bandwidth`, :class:`PID`, :class:`AxisFeedforward`,
   :class:`ModelFeedforward`, coordinate maps, :func:`clamp`).
 
-The sub-packages ``gantry_twin.models``, ``.twin``, ``.controllers`` and
-``.identification`` hold the rest.
+Every type these take or return is exported too (tests/test_api.py checks it). The
+sub-packages ``gantry_twin.models``, ``.twin``, ``.controllers`` and
+``.identification`` hold the rest; ``gantry_twin.cli`` is the command line.
 """
 
 from __future__ import annotations
 
+import ast
 import importlib
+import pathlib
 from typing import TYPE_CHECKING, Any
 
-if TYPE_CHECKING:
-    from gantry_twin.controllers import (
-        CONTROLLERS,
-        DEFAULT_BANDWIDTH,
-        PID,
-        AxisFeedforward,
-        Bandwidth,
-        Controller,
-        Meas,
-        ModelFeedforward,
-        PIDGains,
-        Ref,
-        axis_masses,
-        clamp,
-        common_yaw,
-        coulomb,
-        make_controller,
-        motor_forces,
-        register,
-    )
-    from gantry_twin.models import TABLE_I, GantryParameters, ModalModel, load_parameters
-    from gantry_twin.models.realism import EXACT, Realism, parse_realism
-    from gantry_twin.twin import (
-        SCENARIOS,
-        GantryTwin,
-        Recording,
-        RunResult,
-        compute_metrics,
-        get_scenario,
-        run_scenario,
-        simulate,
-    )
-    from gantry_twin.twin.compare import Comparison, compare
-    from gantry_twin.twin.metrics import circle_metrics
-    from gantry_twin.twin.scenarios import load_scenario
+if TYPE_CHECKING:  # the one list of the API: a line per name, from its home module
+    from gantry_twin.controllers import CONTROLLERS as CONTROLLERS
+    from gantry_twin.controllers import DEFAULT_BANDWIDTH as DEFAULT_BANDWIDTH
+    from gantry_twin.controllers import PID as PID
+    from gantry_twin.controllers import AxisFeedforward as AxisFeedforward
+    from gantry_twin.controllers import Bandwidth as Bandwidth
+    from gantry_twin.controllers import Controller as Controller
+    from gantry_twin.controllers import Meas as Meas
+    from gantry_twin.controllers import ModelFeedforward as ModelFeedforward
+    from gantry_twin.controllers import PIDGains as PIDGains
+    from gantry_twin.controllers import Ref as Ref
+    from gantry_twin.controllers import Reference as Reference
+    from gantry_twin.controllers import axis_masses as axis_masses
+    from gantry_twin.controllers import clamp as clamp
+    from gantry_twin.controllers import common_yaw as common_yaw
+    from gantry_twin.controllers import coulomb as coulomb
+    from gantry_twin.controllers import make_controller as make_controller
+    from gantry_twin.controllers import motor_forces as motor_forces
+    from gantry_twin.controllers import register as register
+    from gantry_twin.controllers.ballbar import BallbarPath as BallbarPath
+    from gantry_twin.controllers.compensation import Compensation as Compensation
+    from gantry_twin.controllers.compensation import DetentMap as DetentMap
+    from gantry_twin.controllers.compensation import FrictionDynamics as FrictionDynamics
+    from gantry_twin.controllers.compensation import FrictionMap as FrictionMap
+    from gantry_twin.controllers.feedforward import FeedforwardFile as FeedforwardFile
+    from gantry_twin.controllers.profiles import PiecewiseJerk as PiecewiseJerk
+    from gantry_twin.identification import Bench as Bench
+    from gantry_twin.identification import Campaign as Campaign
+    from gantry_twin.identification import Identification as Identification
+    from gantry_twin.identification import identify as identify
+    from gantry_twin.identification import run_campaign as run_campaign
+    from gantry_twin.identification.experiments import ExperimentResult as ExperimentResult
+    from gantry_twin.identification.fit import Estimate as Estimate
+    from gantry_twin.identification.fit import Fit as Fit
+    from gantry_twin.identification.program import Move as Move
+    from gantry_twin.identification.program import Program as Program
+    from gantry_twin.identification.signals import Signals as Signals
+    from gantry_twin.identification.uncertainty import Ledger as Ledger
+    from gantry_twin.models import TABLE_I as TABLE_I
+    from gantry_twin.models import GantryParameters as GantryParameters
+    from gantry_twin.models import ModalModel as ModalModel
+    from gantry_twin.models import load_parameters as load_parameters
+    from gantry_twin.models.realism import EXACT as EXACT
+    from gantry_twin.models.realism import BaseMode as BaseMode
+    from gantry_twin.models.realism import Cogging as Cogging
+    from gantry_twin.models.realism import Drive as Drive
+    from gantry_twin.models.realism import Encoder as Encoder
+    from gantry_twin.models.realism import FrictionVariation as FrictionVariation
+    from gantry_twin.models.realism import LuGre as LuGre
+    from gantry_twin.models.realism import Realism as Realism
+    from gantry_twin.models.realism import Saturation as Saturation
+    from gantry_twin.models.realism import parse_realism as parse_realism
+    from gantry_twin.twin import SCENARIOS as SCENARIOS
+    from gantry_twin.twin import GantryTwin as GantryTwin
+    from gantry_twin.twin import Recording as Recording
+    from gantry_twin.twin import RunResult as RunResult
+    from gantry_twin.twin import compute_metrics as compute_metrics
+    from gantry_twin.twin import get_scenario as get_scenario
+    from gantry_twin.twin import run_scenario as run_scenario
+    from gantry_twin.twin import simulate as simulate
+    from gantry_twin.twin.cases import Case as Case
+    from gantry_twin.twin.cases import Cases as Cases
+    from gantry_twin.twin.compare import Comparison as Comparison
+    from gantry_twin.twin.compare import compare as compare
+    from gantry_twin.twin.frf import Excitation as Excitation
+    from gantry_twin.twin.frf import FrfData as FrfData
+    from gantry_twin.twin.injection import Injection as Injection
+    from gantry_twin.twin.metrics import circle_metrics as circle_metrics
+    from gantry_twin.twin.scenarios import Ballbar as Ballbar
+    from gantry_twin.twin.scenarios import PointToPoint as PointToPoint
+    from gantry_twin.twin.scenarios import Scenario as Scenario
+    from gantry_twin.twin.scenarios import load_scenario as load_scenario
+    from gantry_twin.twin.session import FrfResult as FrfResult
+    from gantry_twin.twin.session import measure_loops as measure_loops
+    from gantry_twin.twin.study import Study as Study
+    from gantry_twin.twin.study import load_study as load_study
+    from gantry_twin.twin.supervision import Fault as Fault
+    from gantry_twin.twin.supervision import Limits as Limits
 
-__all__ = [
-    "CONTROLLERS",
-    "DEFAULT_BANDWIDTH",
-    "EXACT",
-    "PID",
-    "SCENARIOS",
-    "TABLE_I",
-    "AxisFeedforward",
-    "Bandwidth",
-    "Comparison",
-    "Controller",
-    "GantryParameters",
-    "GantryTwin",
-    "Meas",
-    "ModalModel",
-    "ModelFeedforward",
-    "PIDGains",
-    "Realism",
-    "Recording",
-    "Ref",
-    "RunResult",
-    "axis_masses",
-    "circle_metrics",
-    "clamp",
-    "common_yaw",
-    "compare",
-    "compute_metrics",
-    "coulomb",
-    "get_scenario",
-    "load_parameters",
-    "load_scenario",
-    "make_controller",
-    "motor_forces",
-    "parse_realism",
-    "register",
-    "run_scenario",
-    "simulate",
-]
 
-_HOME = {
-    "CONTROLLERS": "gantry_twin.controllers",
-    "DEFAULT_BANDWIDTH": "gantry_twin.controllers",
-    "PID": "gantry_twin.controllers",
-    "AxisFeedforward": "gantry_twin.controllers",
-    "Bandwidth": "gantry_twin.controllers",
-    "Controller": "gantry_twin.controllers",
-    "Meas": "gantry_twin.controllers",
-    "ModelFeedforward": "gantry_twin.controllers",
-    "PIDGains": "gantry_twin.controllers",
-    "Ref": "gantry_twin.controllers",
-    "axis_masses": "gantry_twin.controllers",
-    "clamp": "gantry_twin.controllers",
-    "common_yaw": "gantry_twin.controllers",
-    "coulomb": "gantry_twin.controllers",
-    "make_controller": "gantry_twin.controllers",
-    "motor_forces": "gantry_twin.controllers",
-    "register": "gantry_twin.controllers",
-    "TABLE_I": "gantry_twin.models",
-    "GantryParameters": "gantry_twin.models",
-    "ModalModel": "gantry_twin.models",
-    "load_parameters": "gantry_twin.models",
-    "EXACT": "gantry_twin.models.realism",
-    "Realism": "gantry_twin.models.realism",
-    "parse_realism": "gantry_twin.models.realism",
-    "SCENARIOS": "gantry_twin.twin",
-    "GantryTwin": "gantry_twin.twin",
-    "Recording": "gantry_twin.twin",
-    "RunResult": "gantry_twin.twin",
-    "compute_metrics": "gantry_twin.twin",
-    "get_scenario": "gantry_twin.twin",
-    "run_scenario": "gantry_twin.twin",
-    "simulate": "gantry_twin.twin",
-    "Comparison": "gantry_twin.twin.compare",
-    "compare": "gantry_twin.twin.compare",
-    "circle_metrics": "gantry_twin.twin.metrics",
-    "load_scenario": "gantry_twin.twin.scenarios",
-}
+def _homes() -> dict[str, str]:
+    """Name -> home module, read from the import block above: type checkers see the
+    imports, the runtime imports each name on first use from the same lines."""
+    tree = ast.parse(pathlib.Path(__file__).read_text(encoding="utf-8"))
+    block = next(node for node in tree.body
+                 if isinstance(node, ast.If) and ast.unparse(node.test) == "TYPE_CHECKING")
+    return {alias.asname or alias.name: str(statement.module)
+            for statement in block.body if isinstance(statement, ast.ImportFrom)
+            for alias in statement.names}
+
+
+_HOME = _homes()
 """Where each name lives. Imported on first use, so ``import gantry_twin.controllers``
 stays free of MuJoCo (PEP 562)."""
+__all__ = sorted(_HOME)
 
 
 def __getattr__(name: str) -> Any:

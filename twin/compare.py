@@ -6,15 +6,21 @@ import dataclasses
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, Controller
+from gantry_twin.controllers.compensation import Compensation
+from gantry_twin.controllers.feedforward import FeedforwardFile
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 
 from . import interrupt
+from .injection import Injection
 from .machine import resolve_seed
 from .runner import DEFAULT_CONTROL_RATE_HZ
-from .scenarios import Scenario
+from .scenarios import MAX_DURATION_S, Scenario
 from .session import RunResult, run_scenario
+from .supervision import DEFAULT_LIMITS, Limits
 
 __all__ = ["LOWER_IS_BETTER", "Comparison", "compare", "reduction"]
 
@@ -97,7 +103,10 @@ def compare(scenario: Scenario, controllers: Sequence[ControllerChoice] | None =
             model_params: GantryParameters | None = None,
             control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
             bandwidth: Bandwidth = DEFAULT_BANDWIDTH, realism: Realism = EXACT,
-            seed: int | None = None, **supervision: Any) -> Comparison:
+            seed: int | None = None, limits: Limits | None = DEFAULT_LIMITS,
+            injection: Injection | None = None, max_duration: float = MAX_DURATION_S,
+            compensation: Compensation | None = None,
+            feedforward: FeedforwardFile | np.ndarray | None = None) -> Comparison:
     """Runs every controller on the twin of ``params`` along the same set-points.
 
     Args:
@@ -112,7 +121,8 @@ def compare(scenario: Scenario, controllers: Sequence[ControllerChoice] | None =
       bandwidth: the feedback specification every built-in shares.
       realism, seed: the machine's un-modelled phenomena and noise seed; every
         run sees the same noise (one seed, drawn when None).
-      supervision: ``limits`` and ``injection`` for :func:`run_scenario`.
+      limits, injection, max_duration, compensation, feedforward: as
+        :func:`run_scenario` takes them, the same for every run.
     """
     if controllers is None:
         controllers = (baseline or "independent", "decoupled")
@@ -128,7 +138,9 @@ def compare(scenario: Scenario, controllers: Sequence[ControllerChoice] | None =
         try:
             run = run_scenario(scenario, choice, params=params, model_params=model_params,
                                control_rate_hz=control_rate_hz, bandwidth=bandwidth,
-                               realism=realism, seed=seed, **supervision)
+                               realism=realism, seed=seed, limits=limits,
+                               injection=injection, max_duration=max_duration,
+                               compensation=compensation, feedforward=feedforward)
         except interrupt.Stopped:  # the signal's deadline, while a design was computed
             if not runs:
                 raise
