@@ -21,18 +21,10 @@ from .kit import (
     Bandwidth,
     ModelFeedforward,
     axis_masses,
-    coulomb,
 )
 from .pid import PID
 
-__all__ = [
-    "DEFAULT_BANDWIDTH",
-    "FEEDFORWARDS",
-    "Bandwidth",
-    "IndependentAxis",
-    "axis_masses",
-    "coulomb",
-]
+__all__ = ["FEEDFORWARDS", "IndependentAxis"]
 
 FEEDFORWARDS = ("axis", "model", "none")
 """Feedforward of the per-actuator loops: per-axis, the paper's model inversion, or none."""

@@ -98,10 +98,6 @@ class Program:
         """End of the last timeline, s."""
         return max(self._ends.values(), default=self.lead_in)
 
-    def position_after(self) -> np.ndarray:
-        """(X1, X2, Y) once every move has run, m."""
-        return self.start + np.sum([m.delta for _, m in self._moves], axis=0)
-
     def reference(self, tail: float = 0.05) -> Reference:
         """The set-points of the whole program, ``tail`` s of rest at the end."""
         n = math.ceil((self.duration + tail) * self.rate_hz) + 1
