@@ -157,3 +157,36 @@ def test_the_import_scan_sees_relative_and_lazy_imports(tmp_path: pathlib.Path) 
                       "    import gantry_twin.identification.maps\n", encoding="utf-8")
     modules = [m for _, m in _imported_modules(sample, "gantry_twin.twin.app")]
     assert modules == ["gantry_twin.identification.bench", "gantry_twin.identification.maps"]
+
+
+def test_identify_under_realism_maps_first_then_the_campaign_on_one_seed(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The composition only (the campaign itself is test_identification's): the maps'
+    twin and the campaign's share the drawn seed, the bench averages noisy encoders and
+    knows the drives, the maps go to the estimators."""
+    from gantry_twin.identification import session
+
+    seen: dict[str, Any] = {}
+    maps = object()
+
+    def fake_maps(params: Any, realism: Any, seed: Any) -> tuple[Any, dict[str, Any]]:
+        seen["maps_seed"] = seed
+        return maps, {"cogging": {}}
+
+    def fake_campaign(bench: Any, progress: Any = None) -> str:
+        seen["bench"], seen["progress"] = bench, progress
+        return "campaign"
+
+    monkeypatch.setattr(session, "identify_machine_maps", fake_maps)
+    monkeypatch.setattr(session, "run_campaign", fake_campaign)
+    realism = gt.parse_realism("paper")
+    found = gt.identify(gt.TABLE_I, realism, progress=print)
+    bench = seen["bench"]
+    assert found.seed is not None and seen["maps_seed"] == found.seed == bench.twin.seed
+    assert found.campaign == "campaign" and found.compensation is maps
+    assert found.maps == {"cogging": {}} and bench.compensation is maps
+    assert bench.interval == session.NOISY_ENCODER_INTERVAL and bench.drive == realism.drive
+    assert seen["progress"] is print
+    exact = gt.identify(gt.TABLE_I)
+    assert exact.compensation is None and exact.maps is None and exact.seed is None
+    assert seen["bench"].interval == 1 and seen["bench"].compensation is None

@@ -1,4 +1,4 @@
-"""The README's two commands are the ones CI runs."""
+"""The README's commands and example, and docs/cli.md's usage block, against what runs."""
 
 from __future__ import annotations
 
@@ -39,3 +39,47 @@ def test_the_readme_example_script_runs_as_written(tmp_path: pathlib.Path) -> No
     assert set(printed) == {"slow-pd", "decoupled"}
     slow = float(printed["slow-pd"].split()[-2])
     assert slow > 10.0 * float(printed["decoupled"].split()[-2])  # µm against nm
+
+
+_OPTION = re.compile(r"--[a-z][a-z-]*")
+
+
+def _documented_options() -> dict[str, set[str]]:
+    """Each command's options as docs/cli.md's usage block lists them; "[the options of
+    run but --a and --b]" stands for run's options less those."""
+    text = (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")
+    block = re.search(r"## Commands\n\n```text\n(.*?)```", text, flags=re.S)
+    assert block is not None
+    entries = {entry.split()[1]: entry
+               for entry in re.split(r"^(?=gantry-twin )", block.group(1), flags=re.M)
+               if entry.strip()}
+
+    def options(name: str) -> set[str]:
+        entry = entries[name]
+        own, _, inherited = entry.partition("the options of ")
+        found = set(_OPTION.findall(own))
+        if inherited:
+            source, _, excluded = inherited.partition(" but ")
+            found |= options(source.split("]")[0].strip()) - set(
+                _OPTION.findall(excluded.split("]")[0]))
+        return found
+
+    return {name: options(name) for name in entries}
+
+
+def test_docs_cli_lists_every_option_of_every_command() -> None:
+    import argparse
+
+    from gantry_twin.cli import parser
+
+    sub = next(action for action in parser()._actions
+               if isinstance(action, argparse._SubParsersAction))
+    actual = {name: {option for action in command._actions for option in action.option_strings
+                     if option.startswith("--") and option != "--help"}
+              for name, command in sub.choices.items()}
+    documented = _documented_options()
+    assert sorted(documented) == sorted(actual)
+    wrong = {name: {"missing": sorted(actual[name] - documented[name]),
+                    "not an option": sorted(documented[name] - actual[name])}
+             for name in actual if actual[name] != documented[name]}
+    assert not wrong, wrong

@@ -42,7 +42,7 @@ from .cli_support import (
 from .failures import FaultError, design_failure
 from .frequency import stroke_position
 
-__all__ = ["Command", "run_cli"]
+__all__ = ["Command", "build_parser", "run_cli"]
 
 Command = Callable[[argparse.Namespace], int]
 """What a sub-command does with its parsed options; returns the exit code."""
@@ -164,7 +164,7 @@ def _add_frf(sub: Any) -> None:
     _add_tick_timeout(frf)
 
 
-def _parser(handed: Mapping[str, Command]) -> _Parser:
+def build_parser(handed: Mapping[str, Command]) -> _Parser:
     """Every sub-command; ``handed``: identify, validate, report and demo."""
     parser = _Parser(prog="gantry-twin",
                      description="gantry-twin: a digital twin of a dual-drive gantry stage "
@@ -258,7 +258,7 @@ def _parser(handed: Mapping[str, Command]) -> _Parser:
 
 def run_cli(argv: Sequence[str] | None, handed: Mapping[str, Command]) -> int:
     """``gantry-twin`` with the arguments ``argv`` (None: the process's) and the
-    sub-commands ``handed`` in (:func:`_parser`); returns the exit code."""
+    sub-commands ``handed`` in (:func:`build_parser`); returns the exit code."""
     # MuJoCo's own warnings reach absl's log through dm_control; a run reports
     # them once, as its fault.
     logging.getLogger("absl").setLevel(logging.ERROR)
@@ -281,7 +281,7 @@ def _run_command(argv: Sequence[str] | None, handed: Mapping[str, Command]
     """(exit code, whether the signal deadline had to stop the command)."""
     args = None
     try:
-        args = _parser(handed).parse_args(argv)
+        args = build_parser(handed).parse_args(argv)
         limit = getattr(args, "tick_timeout", interrupt.DEFAULT_TICK_TIMEOUT_S)
         with interrupt.tick_timeout(limit):
             return int(args.func(args)), False
