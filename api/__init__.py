@@ -57,7 +57,6 @@ if TYPE_CHECKING:  # the one list of the API: a line per name, from its home mod
     from gantry_twin.controllers.ballbar import BallbarPath as BallbarPath
     from gantry_twin.controllers.compensation import Compensation as Compensation
     from gantry_twin.controllers.compensation import DetentMap as DetentMap
-    from gantry_twin.controllers.compensation import FrictionDynamics as FrictionDynamics
     from gantry_twin.controllers.compensation import FrictionMap as FrictionMap
     from gantry_twin.controllers.feedforward import FeedforwardFile as FeedforwardFile
     from gantry_twin.controllers.profiles import PiecewiseJerk as PiecewiseJerk

@@ -12,6 +12,7 @@ import types
 import numpy as np
 import pytest
 
+from gantry_twin import cli as entry_point
 from gantry_twin.controllers import BASELINE, CANDIDATE, DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.models import TABLE_I
 from gantry_twin.twin import Recording, get_scenario
@@ -168,7 +169,7 @@ def test_the_units_table_drives_every_table(monkeypatch: pytest.MonkeyPatch) -> 
 def _help(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
     """``gantry-twin ARGV --help`` on one line (wide: no name is broken at a hyphen)."""
     with pytest.raises(SystemExit):
-        cli._parser().parse_args([*argv, "--help"])
+        entry_point.parser().parse_args([*argv, "--help"])
     return " ".join(capsys.readouterr().out.split())
 
 
