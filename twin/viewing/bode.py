@@ -19,7 +19,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from .palette import controller_color
+from .palette import controller_rgb
 
 __all__ = ["write_frf_recording"]
 
@@ -27,11 +27,6 @@ _LOG_TIMELINE = "log10_frequency"
 _PANELS = (("plant_db", "plant |P| (dB re 1 m/N, rad/(N m)) over log10 Hz"),
            ("plant_deg", "plant phase (deg)"), ("coherence", "coherence"),
            ("loop_db", "loop |L| (dB) over log10 Hz"), ("loop_deg", "loop phase (deg)"))
-
-
-def _rgb(name: str) -> list[int]:
-    hex_colour = controller_color(name).lstrip("#")
-    return [int(hex_colour[i:i + 2], 16) for i in (0, 2, 4)]
 
 
 def _send(rec: rr.RecordingStream, entity: str, frequency: np.ndarray, values: np.ndarray,
@@ -87,7 +82,7 @@ def write_frf_recording(path: str | pathlib.Path, results: Sequence[Any],
                   "linear model", grey)
             for result in results:
                 data, name = result.data, result.analysis.controller
-                colour = _rgb(name)
+                colour = controller_rgb(name)
                 plant = data.plant[:, j]
                 _send(rec, f"{base}/plant_db/{name}", data.frequency_hz, _db(plant), name, colour)
                 _send(rec, f"{base}/plant_deg/{name}", data.frequency_hz, _deg(plant), name,
