@@ -26,31 +26,25 @@ import rerun.blueprint as rrb
 from gantry_twin.models import GantryParameters
 from gantry_twin.twin.session import RunResult
 
-from .fits import fit_views, send_identification
-from .palette import controller_color
+from .blueprint import BALLBAR_GAIN, FLIP_Y, YAW_GAIN, blueprint, frames
+from .fits import send_identification
+from .palette import controller_rgb as _rgb
 
 __all__ = ["BALLBAR_GAIN", "YAW_GAIN", "scratch_recording", "spawn_viewer", "write_recording",
            "write_validation"]
 
-YAW_GAIN = 1000.0
-"""How much the 3D scene exaggerates the yaw (it is micro-radians)."""
-BALLBAR_GAIN = 1e5
-"""Radius-error amplification of every ballbar plot (viewer and report): 1 µm draws as 0.1 m,
-the circle's own radius, so the 0.1-10 µm errors of the twin are legible around it."""
 TIMELINE = "time"
 
-_PLOTS = (
-    ("errors/X1", "X1 tracking error (µm)"), ("errors/X2", "X2 tracking error (µm)"),
-    ("sync/sync", "synchronisation error X1 - X2 (µm)"), ("errors/Y", "Y tracking error (µm)"),
-    ("log/X1", "log10 |X1 error| (µm): nm and µm on one axis"),
-    ("log/sync", "log10 |X1 - X2 error| (µm)"),
-    ("forces/F1", "F1 (N)"), ("forces/F2", "F2 (N)"),
-)
-"""(entity under each run's prefix, view title): one plot per signal, one colour per controller.
-Eight plots in four rows leave each tall enough for a legend of every built-in controller
-(yaw, Fy and the set-points are recorded too; the tool path shows the motion)."""
 _LOG_FLOOR_UM = 1e-6
 """log10 views clip |error| below 1e-6 µm (1 fm): what the exact twin's rounding leaves."""
+_FROM_ABOVE = rr.Transform3D(scale=[*FLIP_Y, 1.0])
+"""On the tool path and the ballbar: their data stay in world coordinates (+y up)."""
+_REFERENCE = [255, 255, 255]
+"""References are white: the palette's neutral colour is a controller's (a grey)."""
+_REFERENCE_BAND = [255, 255, 255, 70]
+"""The tool path's reference: a pale band the measured paths run on."""
+_BELOW = 20.0
+"""Draw order of the reference band: under Rerun's default for lines (30)."""
 
 
 def _quaternion_z(angle: np.ndarray) -> np.ndarray:
@@ -94,8 +88,9 @@ def _send_scene(rec: rr.RecordingStream, prefix: str, run: RunResult, yaw_gain: 
                         translation=np.column_stack([zeros, y, zeros + 0.04])))
 
 
-def _send_ballbar(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
-    """The tool point's radius error, amplified, around the reference circle (2D)."""
+def _send_ballbar(rec: rr.RecordingStream, prefix: str, run: RunResult) -> list[np.ndarray]:
+    """The tool point's radius error, amplified, around the reference circle (2D); returns
+    the points drawn (path, circle), m."""
     from gantry_twin.twin.metrics import tool_point
 
     scenario, recording = run.scenario, run.recording
@@ -113,8 +108,10 @@ def _send_ballbar(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
     angle = np.linspace(0.0, 2.0 * math.pi, 721)
     circle = scenario.radius * np.column_stack([np.cos(angle), np.sin(angle)])
     rec.log(f"{prefix}/ballbar/reference", rr.LineStrips2D([circle], radii=[0.0002],
-                                                           colors=[[160, 160, 160]]),
+                                                           colors=[_REFERENCE]),
             static=True)
+    rec.log(f"{prefix}/ballbar", _FROM_ABOVE, static=True)
+    return [path, circle]
 
 
 def write_validation(path: str | pathlib.Path, validation: dict[str, Any]) -> None:
@@ -158,11 +155,6 @@ def _series(run: RunResult) -> dict[str, dict[str, np.ndarray]]:
     }
 
 
-def _rgb(name: str) -> list[int]:
-    color = controller_color(name).lstrip("#")
-    return [int(color[i:i + 2], 16) for i in (0, 2, 4)]
-
-
 def _send_series(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
     index = [rr.TimeColumn(TIMELINE, duration=run.recording.time)]
     color = _rgb(run.controller.name)
@@ -175,16 +167,32 @@ def _send_series(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
                             recording=rec)
 
 
-def _send_toolpath(rec: rr.RecordingStream, prefix: str, run: RunResult) -> None:
-    """The tool point's path seen from above, mm (2D views draw +y down: flipped)."""
+def _toolpaths(run: RunResult) -> dict[str, np.ndarray]:
+    """The tool point's reference and measured (up to a fault) paths from above, mm, (n, 2).
+
+    At most 5001 points each (every k-th sample and the last): the view draws lines.
+    """
     from gantry_twin.twin.metrics import tool_point
 
-    tool = tool_point(run.recording.before_fault().position, run.params.L_b) * 1e3
-    step = max(1, len(tool) // 5000)
-    rec.log(f"{prefix}/toolpath", rr.LineStrips2D([tool[::step] * [1.0, -1.0]],
-                                                  radii=[rr.Radius.ui_points(1.5)],
-                                                  colors=[_rgb(run.controller.name)]),
-            static=True)
+    recording = run.recording.before_fault()
+    paths = {"reference": tool_point(recording.reference.position, run.params.L_b) * 1e3,
+             "measured": tool_point(recording.position, run.params.L_b) * 1e3}
+    return {name: np.vstack([tool[:: max(1, -(-len(tool) // 5000))], tool[-1:]])
+            for name, tool in paths.items()}
+
+
+def _send_toolpath(rec: rr.RecordingStream, prefix: str, run: RunResult) -> list[np.ndarray]:
+    """The reference as a wide pale band, the measured path in the controller's colour on
+    it; returns the points drawn, mm."""
+    paths = _toolpaths(run)
+    rec.log(f"{prefix}/toolpath", _FROM_ABOVE, static=True)
+    rec.log(f"{prefix}/toolpath/reference", rr.LineStrips2D(
+        [paths["reference"]], radii=[rr.Radius.ui_points(4.0)], colors=[_REFERENCE_BAND],
+        draw_order=_BELOW), static=True)
+    rec.log(f"{prefix}/toolpath/measured", rr.LineStrips2D(
+        [paths["measured"]], radii=[rr.Radius.ui_points(1.5)],
+        colors=[_rgb(run.controller.name)]), static=True)
+    return list(paths.values())
 
 
 def _metrics_markdown(runs: Sequence[RunResult]) -> str:
@@ -204,55 +212,6 @@ def _metrics_markdown(runs: Sequence[RunResult]) -> str:
         fault = f" (fault: {run.recording.fault.name})" if run.recording.fault else ""
         lines.append(f"| {run.controller.name}{fault} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
-
-
-def _layout(prefixes: Sequence[str], name: str, ballbar: bool) -> rrb.Horizontal:
-    """Scenes, tool path and metrics on the left; one plot per signal on the right.
-
-    Every plot overlays the controllers in their colours; its legend sits in the
-    top right corner, where the traces have settled.
-    """
-    group = prefixes[0].rpartition("/")[0]
-    scenes: list[Any] = [rrb.Spatial3DView(origin=f"/{p}/scene",
-                                           name=f"{p}: gantry (yaw x{YAW_GAIN:g})")
-                         for p in prefixes[:2]]
-    scenes.append(rrb.Spatial2DView(origin="/", name="tool path from above (mm)",
-                                    contents=[f"+ /{p}/toolpath" for p in prefixes]))
-    if ballbar:
-        scenes.append(rrb.Spatial2DView(
-            origin="/", name=f"ballbar: radius error x{BALLBAR_GAIN:g}",
-            contents=[f"+ /{p}/ballbar/**" for p in prefixes]))
-    scenes.append(rrb.TextDocumentView(origin=f"/{group or 'run'}/metrics", name="metrics"))
-    legend = rrb.PlotLegend(corner=rrb.Corner2D.RightTop)
-    plots = [rrb.TimeSeriesView(origin="/", name=title, plot_legend=legend,
-                                contents=[f"+ /{p}/{entity}" for p in prefixes])
-             for entity, title in _PLOTS]
-    return rrb.Horizontal(rrb.Vertical(*scenes), rrb.Grid(*plots, grid_columns=2),
-                          column_shares=[2, 5], name=name)
-
-
-def _identification_tab(campaign: Any) -> rrb.Container:
-    views = [rrb.Spatial2DView(origin=f"/{path}", name=title)
-             for path, title in fit_views(campaign)]
-    return rrb.Horizontal(rrb.Grid(*views), rrb.TextDocumentView(
-        origin="/identification/table", name="identified against true"),
-        column_shares=[3, 2], name="identification")
-
-
-def _blueprint(prefixes: Sequence[str], ballbar: Sequence[bool],
-               campaign: Any = None) -> rrb.Blueprint:
-    """One tab per scenario when prefixes are "scenario/controller"."""
-    groups: dict[str, list[str]] = {}
-    circles: dict[str, bool] = {}
-    for prefix, is_ballbar in zip(prefixes, ballbar, strict=True):
-        group = prefix.rpartition("/")[0]
-        groups.setdefault(group, []).append(prefix)
-        circles[group] = circles.get(group, False) or is_ballbar
-    tabs = [_layout(members, name or "run", circles[name]) for name, members in groups.items()]
-    if campaign is not None:
-        tabs.append(_identification_tab(campaign))
-    root = tabs[0] if len(tabs) == 1 else rrb.Tabs(*tabs)
-    return rrb.Blueprint(root, collapse_panels=True)
 
 
 def write_recording(path: str | pathlib.Path, runs: Sequence[RunResult],
@@ -279,23 +238,28 @@ def write_recording(path: str | pathlib.Path, runs: Sequence[RunResult],
     name = prefixes[0] if prefixes else "identification"
     rec = rr.RecordingStream("gantry-twin", recording_id=f"gantry-twin-{name}")
     ballbar = [run.scenario.kind == "ballbar" for run in runs]
-    rec.save(str(path), default_blueprint=_blueprint(prefixes, ballbar, campaign))
+    rec.save(str(path))  # the blueprint comes last: it frames the 2D views on what they show
     try:
         by_tab: dict[str, list[RunResult]] = {}
+        shown: dict[str, list[np.ndarray]] = {}
         for prefix, run in zip(prefixes, runs, strict=True):
             by_tab.setdefault(prefix.rpartition("/")[0] or "run", []).append(run)
             _log_machine(rec, prefix, run.params)
             if run.recording.ticks:
                 _send_scene(rec, prefix, run, yaw_gain)
                 _send_series(rec, prefix, run)
-                _send_toolpath(rec, prefix, run)
+                shown.setdefault(f"{prefix.rpartition('/')[0]}/toolpath", []).extend(
+                    _send_toolpath(rec, prefix, run))
             if run.scenario.kind == "ballbar" and run.recording.ticks > 1:
-                _send_ballbar(rec, prefix, run)
+                shown[f"{prefix}/ballbar"] = _send_ballbar(rec, prefix, run)
         for tab, members in by_tab.items():
             rec.log(f"{tab}/metrics", rr.TextDocument(_metrics_markdown(members),
                                                       media_type="text/markdown"), static=True)
         if campaign is not None:
             send_identification(rec, campaign, table)
+        # As rec.save(path, default_blueprint) sends it: the default, not forced on a viewer.
+        rec.send_blueprint(blueprint(prefixes, ballbar, frames(shown), campaign),
+                           make_active=False, make_default=True)
     finally:
         rec.flush()
         rec.disconnect()
@@ -331,13 +295,16 @@ def viewer_environment() -> dict[str, str]:
 
 
 def spawn_viewer(path: str | pathlib.Path) -> subprocess.Popen[bytes]:
-    """Opens ``path`` in the Rerun viewer shipped with rerun-sdk, detached, analytics off."""
+    """Opens ``path`` in the Rerun viewer shipped with rerun-sdk, detached, analytics off,
+    its port bound to 127.0.0.1."""
     viewer = (shutil.which("rerun", path=str(pathlib.Path(sys.executable).parent))
               or shutil.which("rerun"))
     if viewer is None:
         raise RuntimeError("the rerun viewer is not installed next to this Python")
     # Absolute, so no file name (--rrd=--serve-grpc) can reach the viewer as an option.
-    return _launch([viewer, str(pathlib.Path(path).resolve())], env=viewer_environment(),
+    # The viewer listens for SDK clients, by default on every interface: here on this host.
+    return _launch([viewer, str(pathlib.Path(path).resolve()), "--bind", "127.0.0.1"],
+                   env=viewer_environment(),
                    start_new_session=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
