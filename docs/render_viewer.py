@@ -1,6 +1,6 @@
 """Screenshots of the Rerun viewer's tabs, rendered headless, for the README.
 
-    python docs/render_viewer.py [--out docs/figures] [--seconds 15] [--rrd FILE.rrd]
+    python docs/render_viewer.py [--out docs/figures] [--seconds 60] [--rrd FILE.rrd]
 
 Runs what ``gantry-twin demo`` records (the paper's three experiments with every
 registered controller, and the identification campaign), writes each tab as a
@@ -8,9 +8,12 @@ recording of its own (the viewer opens a file on its first tab), opens each in
 the Rerun viewer on a virtual screen and saves a PNG of it. Needs Debian's
 ``xvfb``, ``mesa-vulkan-drivers`` (Vulkan on the CPU: lavapipe) and
 ``imagemagick`` (``import``); Xvfb runs with ``-extension Composite``, which the
-viewer needs to draw at all there. The viewer's analytics are off (its own
-config folder, as ``--spawn`` does). With ``--rrd`` it renders that recording
-alone (``gantry-twin frf --all --rrd frf.rrd``: ``viewer_frf.png``).
+viewer needs to draw at all there. The viewer's window fills the screen, its
+port listens on 127.0.0.1 only and its analytics are off (its own config folder,
+as ``--spawn`` does). Each screenshot waits ``--seconds``: the software
+rasteriser loads and draws the ballbar's 80 MB in about 50 s (at 15 s the plots
+missed controllers). With ``--rrd`` it renders that recording alone
+(``gantry-twin frf --all --rrd frf.rrd``: ``viewer_frf.png``).
 """
 
 from __future__ import annotations
@@ -63,8 +66,10 @@ def _recordings(folder: pathlib.Path) -> list[tuple[str, pathlib.Path]]:
 
 def _screenshot(viewer: str, recording: pathlib.Path, png: pathlib.Path, seconds: float,
                 env: dict[str, str]) -> None:
-    # --new: a viewer of its own, not the previous one handed the file over its port.
-    process = subprocess.Popen([viewer, "--new", str(recording.resolve())], env=env,
+    # --new: a viewer of its own, not the previous one handed the file over its port,
+    # which it opens on 127.0.0.1 only (its default is every interface).
+    process = subprocess.Popen([viewer, "--new", "--bind", "127.0.0.1", "--window-size",
+                                SCREEN.rpartition("x")[0], str(recording.resolve())], env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(seconds)  # the software rasteriser needs a while for the first frames
@@ -80,7 +85,7 @@ def _screenshot(viewer: str, recording: pathlib.Path, png: pathlib.Path, seconds
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/figures", help="folder for the PNG files")
-    parser.add_argument("--seconds", type=float, default=15.0,
+    parser.add_argument("--seconds", type=float, default=60.0,
                         help="how long each tab renders before its screenshot")
     parser.add_argument("--rrd", help="render this recording only (viewer_STEM.png)")
     args = parser.parse_args()
