@@ -8,7 +8,7 @@ recording of its own (the viewer opens a file on its first tab), opens each in
 the Rerun viewer on a virtual screen and saves a PNG of it. Needs Debian's
 ``xvfb``, ``mesa-vulkan-drivers`` (Vulkan on the CPU: lavapipe) and
 ``imagemagick`` (``import``); Xvfb runs with ``-extension Composite``, which the
-viewer needs to draw at all there. The viewer's window fills the screen, its
+viewer needs to draw at all there. The viewer's window is 1920x1200, its
 port listens on 127.0.0.1 only and its analytics are off (its own config folder,
 as ``--spawn`` does). Each screenshot waits ``--seconds``: the software
 rasteriser loads and draws the ballbar's 80 MB in about 50 s (at 15 s the plots
@@ -37,7 +37,10 @@ from gantry_twin.twin.viewing import write_recording
 from gantry_twin.twin.viewing.recording import viewer_environment
 
 DISPLAY = ":97"
-SCREEN = "1920x1200x24"
+WINDOW = "1920x1200"
+SCREEN = "3840x2400x24"
+"""Twice the window, which sits at the top left: Xvfb's pointer starts at the screen's
+centre, the window's corner, where it hovers over no view (a tooltip would cover it)."""
 LAVAPIPE = "/usr/share/vulkan/icd.d/lvp_icd.x86_64.json"
 
 
@@ -69,13 +72,14 @@ def _screenshot(viewer: str, recording: pathlib.Path, png: pathlib.Path, seconds
     # --new: a viewer of its own, not the previous one handed the file over its port,
     # which it opens on 127.0.0.1 only (its default is every interface).
     process = subprocess.Popen([viewer, "--new", "--bind", "127.0.0.1", "--window-size",
-                                SCREEN.rpartition("x")[0], str(recording.resolve())], env=env,
+                                WINDOW, str(recording.resolve())], env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(seconds)  # the software rasteriser needs a while for the first frames
         if process.poll() is not None:
             sys.exit(f"render_viewer: the viewer exited (code {process.returncode})")
-        subprocess.run([_need("import", "imagemagick"), "-window", "root", str(png)],
+        subprocess.run([_need("import", "imagemagick"), "-window", "root", "-crop",
+                        f"{WINDOW}+0+0", "-repage", f"{WINDOW}+0+0", str(png)],
                        env=env, check=True)
     finally:
         process.terminate()
