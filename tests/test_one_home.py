@@ -103,7 +103,9 @@ def test_report_and_recording_draw_the_radius_error_of_the_metrics(
                                                                                      item)))
     viewing._send_ballbar(stream, "run", run)  # type: ignore[arg-type]
     assert len(calls) == 2 and (tmp_path / "fig7.png").exists()
-    assert [path for path, _ in logged] == ["run/ballbar/path", "run/ballbar/reference"]
+    # The path and its circle, then the view's from-above transform.
+    assert [path for path, _ in logged] == ["run/ballbar/path", "run/ballbar/reference",
+                                            "run/ballbar"]
     for trace in calls:
         assert float(np.max(np.abs(trace.error))) == run.metrics["max_radius_error_m"]
 
