@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pathlib
 import sys
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 
 import pytest
 
@@ -19,6 +20,15 @@ def other_machine() -> GantryParameters:
         c_g1=25.0, c_g2=9.0, c_y=6.5, c_b1=4.0, c_b2=12.0, c_c1=9.5, c_c2=22.0, c_cy=7.0,
         k_b1=3000.0, k_b2=1400.0, L_b=L_b, L_h=L_h, d=-0.06,
     )
+
+
+def wait_for(ready: Callable[[], bool], what: str, timeout_s: float = 180.0) -> None:
+    """Polls ``ready()`` until it holds: the test waits for an event (a file, a process), and
+    fails saying ``what`` never happened only after ``timeout_s``, far above any run's time."""
+    deadline = time.monotonic() + timeout_s
+    while not ready():
+        assert time.monotonic() < deadline, f"{what} never happened"
+        time.sleep(0.05)
 
 
 @pytest.fixture(params=["table1", "other"])

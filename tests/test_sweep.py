@@ -10,12 +10,12 @@ import pickle
 import shutil
 import subprocess
 import sys
-import time
 import tracemalloc
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from conftest import wait_for
 
 from gantry_twin.cli import main
 from gantry_twin.models import TABLE_I
@@ -211,10 +211,9 @@ def test_the_largest_study_starts_at_once_and_stops_on_sigterm(tmp_path: pathlib
     process = subprocess.Popen(command, env={**os.environ, "MUJOCO_GL": "disable"},
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     cases = out / "cases"
-    deadline = time.monotonic() + 300
-    while not (cases.exists() and any(cases.glob("*.json"))):
-        assert time.monotonic() < deadline and process.poll() is None, "no case came back"
-        time.sleep(0.05)
+    wait_for(lambda: (cases.exists() and any(cases.glob("*.json")))
+             or process.poll() is not None, "a case coming back", 300.0)
+    assert process.poll() is None, "the sweep ended before any case came back"
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=120)
     assert process.returncode == 143, err
@@ -383,9 +382,7 @@ m_h = [-0.4, -0.3, -0.2, -0.1, 0.1, 0.2, 0.3, 0.4]
     process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True)
     cases = out / "cases"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (cases.exists() and any(cases.glob("*.json"))):
-        time.sleep(0.05)
+    wait_for(lambda: cases.exists() and any(cases.glob("*.json")), "a case coming back", 300.0)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err

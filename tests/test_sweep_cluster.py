@@ -17,12 +17,12 @@ import socket
 import subprocess
 import sys
 import threading
-import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import psutil
 import pyarrow.parquet as pq
 import pytest
+from conftest import wait_for
 
 from gantry_twin.cli import main
 from gantry_twin.twin import sweep
@@ -100,12 +100,9 @@ m_h = [-0.2, 0.1, 0.3, 0.2]
 '''
 
 
-def _wait_for(ready: object, what: str) -> None:
+def _wait_for(ready: Callable[[], bool], what: str) -> None:
     """Polls ``ready()`` until it is true (READY_S at most: then the test fails)."""
-    deadline = time.monotonic() + READY_S
-    while not ready():  # type: ignore[operator]
-        assert time.monotonic() < deadline, f"{what} never happened"
-        time.sleep(0.05)
+    wait_for(ready, what, READY_S)
 
 
 class Pair:
