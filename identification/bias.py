@@ -6,11 +6,17 @@ Two parts, each stated with where it comes from:
   coupling, the base and force loops as far as the twin has them), finite
   windows and the estimators' own choices. The campaign measures it by running
   itself once more on an exact twin (noise-free encoders, the drives' stated
-  settings) built from the identified parameters: b = θ̂(θ̂) - θ̂ is its bias at
-  the identified point, b(θ) + O(b ∂b/∂θ) at the truth. The bound is
-  :data:`METHOD_FACTOR` |b|: a bias that changes by up to its own size between
-  the identified and the true parameters is covered. Realism the user cannot
-  state (a base mode, pre-sliding, a detent left in the data) is not in it.
+  settings) built from the identified parameters: b₁ = θ̂(θ̂) - θ̂ is its bias at
+  the identified point, and θ̂ - b₁ is reported (the parametric bootstrap's bias
+  correction). What is left is b(θ) - b(θ̂), the bias's change between the true
+  and the identified point. A third pass, on an exact twin of θ̂ - b₁, measures
+  the change over that displacement, b₂ - b₁ with b₂ = θ̂(θ̂ - b₁) - (θ̂ - b₁): to
+  first order it is the residual itself (θ̂ - θ ≈ b₁ when the bias dominates; where
+  the noise dominates the residual is ∂b/∂θ times the noise, second order against
+  it). The bound is :data:`METHOD_FACTOR` |b₂ - b₁| plus :data:`RESOLUTION` of the
+  value, below which the exact twin's result is not smooth in its parameters. Realism
+  the user cannot state (a base mode, pre-sliding, a detent left in the data) is not
+  in it.
 - **eq. (21)**: the bar inertias J = m L²/12 the procedure must assume. With the
   true J_b = m_b L_b²/12 + ΔJ_b and J_h = m_h L_h²/12 + ΔJ_h, eq. (20) read with
   ΔJ = 0 gives m̂_b = m_b - 6 (ΔJ_b + ΔJ_h)/L_b², hence m̂_1, m̂_2 off by
@@ -27,10 +33,17 @@ from gantry_twin.models import GantryParameters
 
 from .fit import Z_95
 
-__all__ = ["EQ21_WEIGHTS", "METHOD_FACTOR", "eq21_bounds", "eq21_errors"]
+__all__ = ["EQ21_WEIGHTS", "METHOD_FACTOR", "RESOLUTION", "eq21_bounds", "eq21_errors"]
 
 METHOD_FACTOR = 2.0
-"""The method-bias bound over the bias measured at the identified parameters."""
+"""The method-bias bound over the bias's change measured between the identified and the
+corrected parameters (twice: the displacement to the truth is of that size, not exactly it)."""
+
+RESOLUTION = 1e-6
+"""Relative size below which the campaign's result on an exact twin is not a smooth function
+of the parameters (window edges fall on the tick grid, encoders count): there the measured
+change of the bias says nothing. On the exact twins of Table I and of the untuned machine the
+largest residual beyond twice the measured change was 5e-8 (k_b1 + k_b2)."""
 
 EQ21_WEIGHTS: dict[str, tuple[str, float, float]] = {
     "m_b": ("per_length", -6.0, -6.0),

@@ -115,7 +115,8 @@ def campaign_case(params: GantryParameters, realism: str | Realism, seed: int
                         f"{key}.std_error": entry["std_error"],
                         f"{key}.bias_bound": entry["bias_bound"], f"{key}.lo": lo,
                         f"{key}.hi": hi, f"{key}.true": entry["true"],
-                        f"{key}.z": entry["z"], f"{key}.covered": entry["covered"]})
+                        f"{key}.z": entry["z"], f"{key}.covered": entry["covered"],
+                        f"{key}.correction": entry["bias_correction"]})
             for part, value in entry["bias_from"].items():
                 row[f"{key}.bias.{part}"] = value
             if "eq21_allowance" in entry:

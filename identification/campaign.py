@@ -4,8 +4,9 @@ Execution order differs from the paper's numbering where an experiment needs
 another's result: frictions first (1, 3), then the spring (5), the flexure
 damping (6), the rotary inertia (7), the masses (4) and the payload (2).
 Every value carries a noise standard error (``uncertainty``) and a bias bound
-(``bias``); the campaign runs itself a second time, on an exact twin of what
-it identified, to measure the method's bias.
+(``bias``); the campaign runs itself again on an exact twin of what it
+identified, to measure the method's bias and take it off, and once more on an
+exact twin of the corrected values, to bound what is left of it.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from gantry_twin.models.laws import m22
 from gantry_twin.twin import GantryTwin, interrupt
 
 from .bench import Bench
-from .bias import METHOD_FACTOR, eq21_bounds, interval_spread
+from .bias import METHOD_FACTOR, RESOLUTION, eq21_bounds, interval_spread
 from .experiments import EXPERIMENTS, Experiment, ExperimentResult, Selection
 from .fit import Estimate
 from .uncertainty import Ledger, jackknife_covariance, sensitivities
@@ -46,8 +47,11 @@ class Campaign:
       identified: the identified parameter set (loadable like any other).
       wall_time_s: wall-clock time of the campaign (both passes), s.
       ledger: every value with the covariance of all of them.
-      method_bias: the bias measured on the exact twin of the identified parameters,
-        by symbol (None when the campaign ran without that pass).
+      method_bias: the bias b measured on an exact twin of the first pass's values, by
+        symbol (None when the campaign ran without the bias passes); ``estimates`` and
+        ``identified`` have it taken off.
+      bias_change: how b changed from there to an exact twin of the corrected values
+        (the method part of the bias bounds is twice it).
     """
 
     experiments: tuple[ExperimentResult, ...]
@@ -56,10 +60,21 @@ class Campaign:
     wall_time_s: float
     ledger: Ledger
     method_bias: dict[str, float] | None = None
+    bias_change: dict[str, float] | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class _Found:
+    """What one experiment's fits gave, kept to redo its share of the ledger: its values,
+    the jackknife's replicates (G, p) over its windows and its sensitivities."""
+
+    values: dict[str, float]
+    replicates: np.ndarray | None
+    sensitivity: dict[str, dict[str, float]]
 
 
 def _run(bench: Bench, experiment: Experiment, ledger: Ledger, noise: bool
-         ) -> ExperimentResult:
+         ) -> tuple[ExperimentResult, _Found]:
     """One experiment: its run, its fits, and (``noise``) the jackknife over its windows
     and its sensitivities to the values it takes from earlier experiments."""
     program = experiment.program(bench)
@@ -71,6 +86,7 @@ def _run(bench: Bench, experiment: Experiment, ledger: Ledger, noise: bool
     names = list(values)
     groups = experiment.groups(program)
     own = np.zeros((len(names), len(names)))
+    replicates = None
     sensitivity: dict[str, dict[str, float]] = {}
     if noise:
         replicates = np.array([
@@ -83,7 +99,8 @@ def _run(bench: Bench, experiment: Experiment, ledger: Ledger, noise: bool
             known, values)
     ledger.add(values, own, sensitivity)
     estimates = {n: Estimate(values[n], ledger.std_error(n), experiment.name) for n in names}
-    return ExperimentResult(experiment.name, recording, program, fits, estimates, groups)
+    result = ExperimentResult(experiment.name, recording, program, fits, estimates, groups)
+    return result, _Found(values, replicates, sensitivity)
 
 
 def _bar_inertias(ledger: Ledger, bench: Bench) -> None:
@@ -112,13 +129,14 @@ def _sources(results: list[ExperimentResult]) -> dict[str, str]:
 
 
 def _pass(bench: Bench, noise: bool, progress: Callable[[str], None] | None
-          ) -> tuple[list[ExperimentResult], Ledger]:
+          ) -> tuple[list[ExperimentResult], Ledger, list[_Found]]:
     """The seven experiments and eq. (21): every value in a ledger."""
     ledger = Ledger()
     results: list[ExperimentResult] = []
+    found: list[_Found] = []
     for experiment in EXPERIMENTS:
         try:
-            result = _run(bench, experiment, ledger, noise)
+            result, one = _run(bench, experiment, ledger, noise)
         except (Exception, interrupt.Stopped):  # Stopped: the signal's deadline, in a fit
             if interrupt.received() is None:
                 raise
@@ -129,10 +147,11 @@ def _pass(bench: Bench, noise: bool, progress: Callable[[str], None] | None
                 n: e for r in results for n, e in r.estimates.items()}))
         assert result is not None
         results.append(result)
+        found.append(one)
         if progress is not None:
             progress(result.name)
     _bar_inertias(ledger, bench)
-    return results, ledger
+    return results, ledger, found
 
 
 def _identified(ledger: Ledger, bench: Bench) -> GantryParameters:
@@ -140,16 +159,49 @@ def _identified(ledger: Ledger, bench: Bench) -> GantryParameters:
     return GantryParameters(**{key: values[key] for key in GantryParameters.symbols()})
 
 
-def method_bias(bench: Bench, identified: GantryParameters) -> dict[str, float]:
-    """θ̂ on an exact twin of ``identified`` less ``identified``'s values: the method's bias.
-
-    The twin keeps only what the user states of the machine (the drives' settings and
-    ratings); the bench keeps its averaging; no maps (the twin has no detent).
-    """
+def _exact_pass(bench: Bench, params: GantryParameters, noise: bool
+                ) -> tuple[Ledger, list[_Found]]:
+    """The campaign on an exact twin of ``params``: what the user states of the machine
+    (the drives' settings and ratings), noise-free encoders, the bench's averaging, no maps
+    (the twin has no detent)."""
     realism = bench.twin.realism.only(("drive", "saturation"))
-    twin = GantryTwin(identified, realism=realism, seed=0)  # no encoder noise to seed
-    _, ledger = _pass(dataclasses.replace(bench, twin=twin, compensation=None), False, None)
-    return {k: v - _value(identified, k) for k, v in ledger.values.items()}
+    twin = GantryTwin(params, realism=realism, seed=0)  # no encoder noise to seed
+    _, ledger, found = _pass(dataclasses.replace(bench, twin=twin, compensation=None), noise,
+                             None)
+    return ledger, found
+
+
+def method_bias(bench: Bench, identified: GantryParameters) -> dict[str, float]:
+    """θ̂ on an exact twin of ``identified`` less ``identified``'s values: the method's bias."""
+    ledger, _ = _exact_pass(bench, identified, False)
+    return _less(ledger, identified)
+
+
+def _less(ledger: Ledger, params: GantryParameters) -> dict[str, float]:
+    return {k: v - _value(params, k) for k, v in ledger.values.items()}
+
+
+def _noise_ledger(bench: Bench, found: list[_Found], exact: list[_Found],
+                  bias: dict[str, float]) -> Ledger:
+    """The ledger again with the method's bias taken off each measured value and each
+    experiment's jackknife over its replicates less the exact twin's, window by window.
+
+    Leaving a window out moves the estimate even without noise (each window carries its
+    own share of the method's misfit); on the exact twin of θ̂ the same window moves it the
+    same way, so the difference of the replicates is what the noise alone does. Where the
+    windows differ (mapped detents cut them to whole pitches, the exact twin has none), the
+    experiment keeps its own jackknife.
+    """
+    ledger = Ledger()
+    for mine, twin in zip(found, exact, strict=True):
+        assert mine.replicates is not None and twin.replicates is not None
+        replicates = mine.replicates
+        if replicates.shape == twin.replicates.shape:
+            replicates = replicates - twin.replicates
+        ledger.add({n: v - bias[n] for n, v in mine.values.items()},
+                   jackknife_covariance(replicates), mine.sensitivity)
+    _bar_inertias(ledger, bench)
+    return ledger
 
 
 def _value(p: GantryParameters, key: str) -> float:
@@ -160,12 +212,15 @@ def _value(p: GantryParameters, key: str) -> float:
 
 
 def _estimates(ledger: Ledger, bench: Bench, sources: dict[str, str],
-               bias: dict[str, float] | None) -> dict[str, Estimate]:
-    """Every value with its standard error and its bias bound, part by part."""
+               bias: dict[str, float] | None, change: dict[str, float] | None
+               ) -> dict[str, Estimate]:
+    """Every value with its standard error, the method's bias taken off it and its bias
+    bound, part by part."""
     parts: dict[str, dict[str, float]] = {k: {} for k in ledger.values}
-    if bias is not None:
+    if change is not None:
         for key in parts:
-            parts[key]["method"] = METHOD_FACTOR * abs(bias[key])
+            parts[key]["method"] = (METHOD_FACTOR * abs(change[key])
+                                    + RESOLUTION * abs(ledger.values[key]))
     spread = {k: interval_spread(sum(parts[k].values()), ledger.std_error(k))
               for k in ("m_b", "m_h")}
     for key, bound in eq21_bounds(ledger.values, spread, bench.bar_deviations(),
@@ -173,7 +228,8 @@ def _estimates(ledger: Ledger, bench: Bench, sources: dict[str, str],
         parts[key]["eq21"] = bound
     for key in SPLITS:  # any split of the sum between the two flexures fits F1, F2 alike
         parts[key]["split"] = abs(ledger.values[key])
-    out = {k: Estimate(v, ledger.std_error(k), sources[k], sum(parts[k].values()), parts[k])
+    out = {k: Estimate(v, ledger.std_error(k), sources[k], sum(parts[k].values()), parts[k],
+                       0.0 if bias is None else bias[k])
            for k, v in ledger.values.items()}
     out["L_b"] = Estimate(bench.rail_spacing, 0.0, GEOMETRY)
     out["L_h"] = Estimate(bench.payload_length, 0.0, GEOMETRY)
@@ -187,14 +243,24 @@ def run_campaign(bench: Bench, progress: Callable[[str], None] | None = None,
     Args:
       bench: the machine and what its user knows.
       progress: called with each experiment's name when it is done.
-      bias: measure the method's bias with a second pass on an exact twin of the
-        identified parameters (about as long as the first); without it the bias
-        bounds hold eq. (21)'s part only.
+      bias: take the method's bias off (:mod:`bias`): the campaign again on an exact twin
+        of what it identified (its bias b there, and its windows' spread without noise),
+        then on an exact twin of the corrected values (how b changes, the bound); about
+        twice as long as the first pass. Without it the values are the first pass's and
+        the bias bounds hold eq. (21)'s part only.
     """
     start = time.perf_counter()
-    results, ledger = _pass(bench, True, progress)
+    results, ledger, found = _pass(bench, True, progress)
     identified = _identified(ledger, bench)
-    measured = method_bias(bench, identified) if bias else None
-    estimates = _estimates(ledger, bench, _sources(results), measured)
+    measured = change = correction = None
+    if bias:
+        exact, exact_found = _exact_pass(bench, identified, True)
+        measured = _less(exact, identified)
+        raw, ledger = ledger, _noise_ledger(bench, found, exact_found, measured)
+        correction = {k: v - ledger.values[k] for k, v in raw.values.items()}
+        identified = _identified(ledger, bench)
+        again = _less(_exact_pass(bench, identified, False)[0], identified)
+        change = {k: again[k] - measured[k] for k in measured}
+    estimates = _estimates(ledger, bench, _sources(results), correction, change)
     return Campaign(tuple(results), estimates, identified, time.perf_counter() - start, ledger,
-                    measured)
+                    measured, change)

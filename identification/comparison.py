@@ -28,11 +28,13 @@ def true_values(p: GantryParameters) -> dict[str, float]:
 
 def estimate_row(estimate: Estimate) -> dict[str, Any]:
     """``{"identified", "std_error", "bias_bound", "interval_95": [lo, hi], "source",
-    "bias_from"}``: what the campaign says of one value."""
+    "bias_from", "bias_correction"}``: what the campaign says of one value (the method's
+    bias measured on the exact twin, already taken off ``identified``)."""
     lo, hi = estimate.interval_95
     return {"identified": estimate.value, "std_error": estimate.std_error,
             "bias_bound": estimate.bias_bound, "interval_95": [lo, hi],
-            "source": estimate.source, "bias_from": dict(estimate.bias_from)}
+            "source": estimate.source, "bias_from": dict(estimate.bias_from),
+            "bias_correction": estimate.correction}
 
 
 def _row(true: float, estimate: Estimate) -> dict[str, Any]:

@@ -26,6 +26,8 @@ class Estimate:
       source: which experiment (or relation) gave it.
       bias_bound: what the method cannot resolve even without noise, same units
         (``bias``); the parts it is the sum of in ``bias_from``.
+      correction: the method's bias already taken off ``value`` (0 without the campaign's
+        bias passes), same units.
     """
 
     value: float
@@ -33,6 +35,7 @@ class Estimate:
     source: str
     bias_bound: float = 0.0
     bias_from: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    correction: float = 0.0
 
     @property
     def interval_95(self) -> tuple[float, float]:

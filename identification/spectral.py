@@ -11,7 +11,8 @@ The median's own scatter matters in the tail: the median of n exponentials is
 median (half of them: the Hann window correlates neighbours). Under noise alone
 P(max ≥ R) = 1 - (1 - p_1)^K (Bonferroni over the bins, which the window's
 overlap makes conservative). A peak is kept when that p-value is below
-:data:`LEVEL`. A second harmonic at a known period is one test over the three
+:data:`LEVEL` (:data:`FAMILY_LEVEL` shared by the identification's tests). A
+second harmonic at a known period is one test over the three
 bins around it.
 """
 
@@ -24,11 +25,19 @@ from typing import Any
 import numpy as np
 import scipy.ndimage
 
-__all__ = ["LEVEL", "NEIGHBOURS", "Peak", "harmonic_p_value", "strongest_peak"]
+from gantry_twin.controllers import AXES
 
-LEVEL = 1e-3
-"""False-alarm probability per map and axis: over 16 seeds, 3 axes and 2 maps a machine
-without detent or ripple shows a spurious one with probability below 10 %."""
+__all__ = ["FAMILY_LEVEL", "LEVEL", "MAP_TESTS", "NEIGHBOURS", "Peak", "harmonic_p_value",
+           "strongest_peak"]
+
+FAMILY_LEVEL = 1e-3
+"""False-alarm probability of one identification: that a machine without detent or ripple
+gets any map."""
+MAP_TESTS = 2 * len(AXES)
+"""Tests of one identification under that null: a detent and a ripple map on each axis."""
+LEVEL = FAMILY_LEVEL / MAP_TESTS
+"""Level of each test (Bonferroni over MAP_TESTS): over 16 seeds of a machine without
+detent or ripple a spurious map shows with probability below 2 %."""
 NEIGHBOURS = 100
 """Half-width of the running median that estimates the noise floor, bins."""
 _PAD = 8
