@@ -1,7 +1,7 @@
 """Calibration of the campaign's uncertainty: coverage and z over seeds.
 
 :func:`campaign_case` runs what ``gantry-twin identify`` runs (the maps first when
-realism is on, then the campaign with both passes; not the friction dynamics, which
+realism is on, then the campaign with its bias passes; not the friction dynamics, which
 only feed forward) for one machine, realism
 and seed, and returns a flat row: per reported value its identified value,
 standard error, bias bound, interval, true value, z and whether the interval

@@ -45,7 +45,7 @@ class Campaign:
       estimates: every Table I symbol (and the sums k_b, c_b, J_theta, M, m_1-m_2)
         with standard errors, bias bounds and source.
       identified: the identified parameter set (loadable like any other).
-      wall_time_s: wall-clock time of the campaign (both passes), s.
+      wall_time_s: wall-clock time of the campaign (every pass), s.
       ledger: every value with the covariance of all of them.
       method_bias: the bias b measured on an exact twin of the first pass's values, by
         symbol (None when the campaign ran without the bias passes); ``estimates`` and
@@ -171,35 +171,35 @@ def _exact_pass(bench: Bench, params: GantryParameters, noise: bool
     return ledger, found
 
 
-def method_bias(bench: Bench, identified: GantryParameters) -> dict[str, float]:
-    """θ̂ on an exact twin of ``identified`` less ``identified``'s values: the method's bias."""
-    ledger, _ = _exact_pass(bench, identified, False)
-    return _less(ledger, identified)
-
-
 def _less(ledger: Ledger, params: GantryParameters) -> dict[str, float]:
     return {k: v - _value(params, k) for k, v in ledger.values.items()}
 
 
 def _noise_ledger(bench: Bench, found: list[_Found], exact: list[_Found],
                   bias: dict[str, float]) -> Ledger:
-    """The ledger again with the method's bias taken off each measured value and each
-    experiment's jackknife over its replicates less the exact twin's, window by window.
+    """The ledger again with the method's bias taken off each measured value, each
+    experiment's jackknife taken over its replicates less the exact twin's where the twin
+    explains part of their spread.
 
     Leaving a window out moves the estimate even without noise (each window carries its
-    own share of the method's misfit); on the exact twin of θ̂ the same window moves it the
-    same way, so the difference of the replicates is what the noise alone does. Where the
-    windows differ (mapped detents cut them to whole pitches, the exact twin has none), the
-    experiment keeps its own jackknife.
+    own share of the method's misfit); where the exact twin of θ̂ moves it the same way,
+    the difference of the replicates, window by window, is what the noise alone does.
+    The twin cannot know everything that shapes that misfit (how the flexure splits its
+    sum, for one): where the difference spreads more than the replicates themselves
+    (their variances' mean ratio above 1), or where the windows differ (mapped detents
+    cut them to whole pitches, the twin has none), the experiment keeps its own
+    jackknife, which then holds both.
     """
     ledger = Ledger()
     for mine, twin in zip(found, exact, strict=True):
         assert mine.replicates is not None and twin.replicates is not None
-        replicates = mine.replicates
-        if replicates.shape == twin.replicates.shape:
-            replicates = replicates - twin.replicates
-        ledger.add({n: v - bias[n] for n, v in mine.values.items()},
-                   jackknife_covariance(replicates), mine.sensitivity)
+        own = jackknife_covariance(mine.replicates)
+        if mine.replicates.shape == twin.replicates.shape:
+            less = jackknife_covariance(mine.replicates - twin.replicates)
+            ratio = np.diag(less) / np.maximum(np.diag(own), 1e-300)
+            if float(np.mean(ratio)) < 1.0:
+                own = less
+        ledger.add({n: v - bias[n] for n, v in mine.values.items()}, own, mine.sensitivity)
     _bar_inertias(ledger, bench)
     return ledger
 

@@ -27,7 +27,7 @@ def identified() -> tuple[object, object]:
     twin = GantryTwin(TABLE_I, realism=REALISM, seed=1)
     bench = Bench(twin, TABLE_I.L_b, TABLE_I.L_h, drive=REALISM.drive)
     compensation, _ = identify_compensation(bench)
-    # The identified values come before the bias pass, which this test does not need.
+    # The first pass's values serve (the bias passes move no value by more than 0.5 %).
     campaign = run_campaign(dataclasses.replace(bench, interval=20, compensation=compensation),
                             bias=False)
     return compensation, campaign.identified

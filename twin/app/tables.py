@@ -292,17 +292,20 @@ def print_identification(result: dict[str, Any]) -> None:
     p = result["parameters"]
     notes = [
         "95 % interval = identified ± (bias bound + 1.96 std error). std error: noise, from a "
-        "jackknife over each experiment's windows, carried through the later fits and eq. (21) "
-        "with the covariances. bias bound: what the method cannot resolve without noise, "
-        "its parts in the JSON's bias_from (method: twice the bias the campaign measures on an "
-        "exact twin of the identified parameters; eq21: the bar inertias; split: see below).",
+        "jackknife over each experiment's windows less an exact twin's (what the windows' spread "
+        "owes to the method), carried through the later fits and eq. (21) with the covariances. "
+        "identified: the method's bias, measured on an exact twin of the first pass's values, "
+        "is taken off (the JSON's bias_correction). bias bound: what the method cannot resolve "
+        "without noise, its parts in the JSON's bias_from (method: twice how much that bias "
+        "changes from there to an exact twin of the corrected values; eq21: the bar inertias; "
+        "split: see below).",
         "k_b1, k_b2 and c_b1, c_b2 act only as sums on F1, F2: each is half the identified "
         "sum, as Table I splits them, and its interval spans every split.",
         f"J_b and J_h follow from eq. (21), J = m L²/12; the true values here are "
         f"{100 * abs(p['J_b']['eq21_error']):.3f} % and {100 * abs(p['J_h']['eq21_error']):.2f} "
         f"% from what eq. (21) gives; with the cross-term the allowance is "
         f"{100 * p['J_b']['eq21_allowance']:.3f} % and {100 * p['J_h']['eq21_allowance']:.2f} %.",
-        f"campaign wall time {result['wall_time_s']:.1f} s (both passes)"]
+        f"campaign wall time {result['wall_time_s']:.1f} s (every pass)"]
     print("\nnotes:")
     for note in notes:
         print(textwrap.fill(note, width=98, initial_indent="  ", subsequent_indent="    "))
