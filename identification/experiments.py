@@ -189,11 +189,15 @@ def _yaw_rates(bench: Bench, program: Program, signals: Signals, known: Known,
     """6: c_b1 + c_b2 from the yaw torque at constant yaw rates."""
     rows = _rows(signals, program, ["cruise"], (0, 1), bench.settle, moving=(0, 1),
                  drop=sel.drop, lag=bench.lag)
-    target = _yaw_residual(signals, {**known, "c_b": 0.0}, bench)[rows]
+    target = _yaw_residual(signals, {**known, "c_b": 0.0, "k_b": 0.0}, bench)[rows]
     # The carriages' Coulomb friction (L_b/2)(c_c1 + c_c2) sign(Θ̇) is 13 N m: a 1 % error in
     # the c_c identified before would read as 3 % of c_b over these yaw rates unless fitted.
+    # The spring too: each window sits at its own mean Θ, so a k_b off by 0.02 % set the
+    # windows apart by 1.5 % of c_b (the jackknife read it as noise) while the windows, as
+    # symmetric in Θ as in Θ̇, keep the spring apart from the damping.
     fit = least_squares({"c_b": signals.omega[rows], "offset": np.ones(len(rows)),
-                         "coulomb": coulomb_sign(signals.set_velocity[rows, 0])}, target)
+                         "coulomb": coulomb_sign(signals.set_velocity[rows, 0]),
+                         "spring": signals.theta[rows]}, target)
     return {"torque": fit}, {"c_b": fit["c_b"]}
 
 
