@@ -130,6 +130,18 @@ def test_exact_twin_every_true_value_inside_its_interval(name: str,
     assert result["parameters"]["k_b1"]["bias_from"]["split"] > 0.0
 
 
+def test_the_method_bias_is_taken_off(table_i: Campaign) -> None:
+    """c_b1 + c_b2 reads 0.08 % high before the bias passes; the value reported is the
+    first pass's less the bias measured on the exact twin of it, far closer to the truth."""
+    truth = TABLE_I.c_b1 + TABLE_I.c_b2
+    estimate = table_i.estimates["c_b"]
+    raw = estimate.value + estimate.correction
+    assert raw / truth - 1.0 > 5e-4  # the bias the second pass measures
+    assert abs(estimate.value - truth) < 0.1 * abs(raw - truth)
+    assert table_i.bias_change is not None
+    assert estimate.bias_from["method"] < 0.1 * abs(estimate.correction)
+
+
 def test_another_gantry_within_two_percent(other: Campaign) -> None:
     """Different masses, frictions, lengths, d < 0 and unequal flexures; no retuning."""
     result = comparison(other, other_machine())
