@@ -176,6 +176,8 @@ def apply_realism(spec: mujoco.MjSpec, realism: Realism) -> None:
             peak = realism.saturation.peak_force[index]
             actuator.ctrlrange = actuator.forcerange = [-peak, peak]
             actuator.ctrllimited = actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    for phenomenon in realism.sections:  # a registered phenomenon's own edits, after these
+        phenomenon.edit_spec(spec)
 
 
 def apply_parameters(spec: mujoco.MjSpec, params: GantryParameters) -> None:

@@ -18,19 +18,25 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from gantry_twin.models import GantryParameters
-from gantry_twin.models.realism import Cogging, Drive, Encoder, FrictionVariation
+from gantry_twin.models.realism import Cogging, Drive, Encoder, FrictionVariation, Phenomenon
 
 from .friction import JOINTS, IdealCoulomb
 from .lugre import LuGreFriction
 
-FrictionLaw = IdealCoulomb | LuGreFriction
+if TYPE_CHECKING:
+    from .machine import GantryTwin
 
-__all__ = ["JOINTS", "AxisForces", "CommandDelay", "Encoders", "ForceLoop"]
+FrictionLaw = IdealCoulomb | LuGreFriction
+Read = Callable[[int, list[float]], list[float]]
+"""Tick k's measurement from the true joint positions and velocities."""
+
+__all__ = ["JOINTS", "AxisForces", "CommandDelay", "Encoders", "ForceLoop", "in_loop"]
 
 
 class Encoders:
@@ -95,7 +101,8 @@ class ForceLoop:
 
 
 class AxisForces:
-    """Detent force, friction along the stroke or LuGre's, and injected forces on X1, X2, Y.
+    """Detent force, friction along the stroke or LuGre's, the stage forces of registered
+    phenomena (``staged``) and injected forces on X1, X2, Y.
 
     Evaluated at every integrator stage and written to ``qfrc_applied``. The
     viscous part of the variation is exact at each stage. The Coulomb part:
@@ -108,7 +115,7 @@ class AxisForces:
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, params: GantryParameters,
                  cogging: Cogging | None, friction: FrictionVariation | None,
-                 law: FrictionLaw | None = None) -> None:
+                 law: FrictionLaw | None = None, staged: tuple[Phenomenon, ...] = ()) -> None:
         self._qpos = [int(model.joint(name).qposadr[0]) for name in JOINTS]
         self._dofs = [int(model.joint(name).dofadr[0]) for name in JOINTS]
         self._data = data
@@ -118,6 +125,7 @@ class AxisForces:
         self._cogging = cogging
         self._friction = friction
         self._law = law
+        self._staged = staged
         self.external: Callable[[float, int], float] | None = None
         """Extra force on a joint, N, as a function of (time, axis index): fault injection."""
 
@@ -134,6 +142,7 @@ class AxisForces:
         qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
         cogging, friction, external, law = (self._cogging, self._friction, self.external,
                                             self._law)
+        staged = self._staged
         for i in range(3):
             q, dof = qpos[self._qpos[i]], self._dofs[i]
             force = 0.0
@@ -146,6 +155,40 @@ class AxisForces:
                     self._frictionloss[dof] = self._coulomb[i] * (1.0 + change)
             if law is not None:
                 force += law.force(i, q, qvel[dof])
+            if staged:
+                for phenomenon in staged:
+                    force += phenomenon.stage_force(i, q, qvel[dof], d.time)
             if external is not None:
                 force += external(d.time, i)
             applied[dof] = force
+
+
+def in_loop(twin: GantryTwin, dt: float, ticks: int,
+            external: Callable[[float, int], float] | None
+            ) -> tuple[Read | None, Callable[[list[float]], list[float]] | None, AxisForces | None]:
+    """What ``twin``'s realism does in a run of ``ticks`` control periods ``dt`` (s): the
+    measurement (encoders, then each phenomenon that measures), the drives' delay and lag,
+    and the forces at every integrator stage (with the ``external`` injected one)."""
+    realism = twin.realism
+    read: Read | None = None
+    if realism.encoder is not None:
+        noise = twin.rng.normal(0.0, realism.encoder.noise, (ticks, 3))
+        read = Encoders(realism.encoder, noise, dt).read
+    for phenomenon in realism.sections:
+        if phenomenon.measures():
+            read = _measured(read, phenomenon.measure)
+    delay = ForceLoop(realism.drive, dt).push if realism.drive is not None else None
+    staged = tuple(phenomenon for phenomenon in realism.sections if phenomenon.stage)
+    forces = None
+    if staged or any(phenomenon is not None for phenomenon in
+                     (realism.cogging, realism.friction, realism.lugre, external)):
+        forces = AxisForces(twin.model, twin.data, twin.params, realism.cogging,
+                            realism.friction, twin.friction, staged)
+        forces.external = external
+    return read, delay, forces
+
+
+def _measured(inner: Read | None, measure: Read) -> Read:
+    if inner is None:
+        return measure
+    return lambda k, values: measure(k, inner(k, values))

@@ -40,7 +40,7 @@ from .injection import Injection
 from .lugre import LuGreFriction
 from .machine import GantryTwin
 from .native import install_zero_timer
-from .plant import JOINTS, AxisForces, Encoders, ForceLoop
+from .plant import JOINTS, AxisForces, in_loop
 from .supervision import AXES, Fault, Limits, Supervisor, Trip
 
 __all__ = [
@@ -299,22 +299,12 @@ def _base_index(twin: GantryTwin) -> int | None:
 
 def _loop(twin: GantryTwin, controller: Controller, reference: Reference, dt: float,
           limits: Limits | None, injection: Injection | None) -> tuple[_Loop, AxisForces | None]:
-    realism, n = twin.realism, len(reference.time)
     loop = _Loop(rows=reference.rows(), update=controller.update)
-    if realism.encoder is not None:
-        noise = twin.rng.normal(0.0, realism.encoder.noise, (n, 3))
-        loop.read = Encoders(realism.encoder, noise, dt).read
-    if realism.drive is not None:
-        loop.delay = ForceLoop(realism.drive, dt).push
     if limits is not None:
         loop.check = Supervisor(limits, twin.force_limits, dt).check
-    forces = None
     external = injection.external() if injection is not None else None
-    stage_forces = (realism.cogging, realism.friction, realism.lugre, external)
-    if any(phenomenon is not None for phenomenon in stage_forces):
-        forces = AxisForces(twin.model, twin.data, twin.params, realism.cogging,
-                            realism.friction, twin.friction)
-        forces.external = external
+    loop.read, loop.delay, forces = in_loop(twin, dt, len(reference.time), external)
+    if forces is not None:
         loop.stage = forces.apply
     if injection is not None:
         injection.corrupt_setpoints(loop.rows, dt)

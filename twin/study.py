@@ -112,18 +112,19 @@ class Study:
         return dataclasses.replace(self, cases=Cases(self.scenarios, self.seeds, ()))
 
     def realism_of(self, case: Case) -> Realism:
-        """The realism of ``case``: the study's, its detent and friction phases drawn
-        from the case's seed when the study asks for it."""
+        """The realism of ``case``: the study's, the seeded fields of its phenomena (detent
+        and friction phases) drawn from the case's seed when the study asks for it."""
         if not self.seeded_phases or case.seed is None:
             return self.realism
         rng = np.random.default_rng(case.seed)
         changes: dict[str, Any] = {}
-        for section in ("cogging", "friction"):
-            phenomenon = getattr(self.realism, section)
-            if phenomenon is not None:
-                phases = tuple(float(p) for p in rng.uniform(0.0, 2.0 * math.pi, 3))
-                changes[section] = dataclasses.replace(phenomenon, phase=phases)
-        return dataclasses.replace(self.realism, **changes)
+        for phenomenon in self.realism.sections:
+            drawn = {field: tuple(float(p) for p in rng.uniform(
+                0.0, 2.0 * math.pi, len(getattr(phenomenon, field))))
+                for field in phenomenon.seeded}
+            if drawn:
+                changes[phenomenon.section] = dataclasses.replace(phenomenon, **drawn)
+        return self.realism.replace(**changes)
 
 
 def _strings(key: str, value: Any, context: str) -> tuple[str, ...]:
