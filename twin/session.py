@@ -25,7 +25,7 @@ from . import interrupt
 from .frf import DEFAULT_EXCITATION, Excitation, FrfData, measure_frf
 from .injection import Injection
 from .machine import GantryTwin
-from .metrics import circle_metrics, compute_metrics
+from .metrics import compute_metrics
 from .runner import DEFAULT_CONTROL_RATE_HZ, Fault, Recording, simulate
 from .scenarios import MAX_DURATION_S, Scenario
 from .supervision import DEFAULT_LIMITS, Limits, saturated_time
@@ -122,9 +122,7 @@ def run_scenario(scenario: Scenario, controller: str | Controller = BASELINE, *,
     metrics = compute_metrics(recording, scenario.settle_window)
     metrics["saturated_s"] = saturated_time(recording.force, twin.force_limits,
                                             1.0 / control_rate_hz)
-    if scenario.kind == "ballbar" and recording.ticks:
-        metrics.update(circle_metrics(recording, scenario.center, scenario.radius,
-                                      twin.rail_spacing))
+    metrics.update(scenario.metrics(recording, twin.rail_spacing))
     return RunResult(scenario, controller, params, recording, metrics, realism)
 
 

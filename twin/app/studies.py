@@ -14,44 +14,35 @@ import numpy as np
 
 from gantry_twin.controllers import CANDIDATE
 from gantry_twin.twin.metrics import relative_reduction
+from gantry_twin.twin.scenarios import get_scenario
 from gantry_twin.twin.study import Study
 from gantry_twin.twin.units import Unit, metric_unit
 
 from .cli_support import InputError
 
-__all__ = ["EXIT_NOT_FINISHED", "KEY_METRICS", "claims_markdown", "cmd_sweep",
-           "summary_markdown", "write_figures"]
+__all__ = ["EXIT_NOT_FINISHED", "claims_markdown", "cmd_sweep", "summary_markdown",
+           "write_figures"]
 
 EXIT_NOT_FINISHED = 4
 """Exit code of a sweep stopped by its cluster or a full disk: the cases done are kept,
 the same command finishes the rest."""
-
-KEY_METRICS = {"point_to_point": ("peak_tracking_error_m", "peak_sync_error_m",
-                                  "settling_from_start_s"),
-               "ballbar": ("max_radius_error_m", "mean_radius_error_m")}
-"""The metrics a study's figures and markdown show, by scenario kind."""
-_NAMES = {"peak_tracking_error_m": "peak tracking error",
-          "peak_sync_error_m": "peak synchronisation error",
-          "settling_from_start_s": "move and settle time",
-          "max_radius_error_m": "ballbar max radius error",
-          "mean_radius_error_m": "ballbar mean radius error"}
-"""What the summaries call the key metrics; their units are the metric keys' own."""
 
 
 def _unit(metric: str) -> Unit:
     return metric_unit(metric)[1]
 
 
-def _kinds(rows: Sequence[dict[str, Any]]) -> dict[str, str]:
-    return {r["scenario"]: "ballbar" if "max_radius_error_m" in r else "point_to_point"
-            for r in rows if r.get("status") == "ok"}
+def _key_metrics(study: Study) -> dict[str, dict[str, str]]:
+    """{metric: what the summaries call it} per scenario name, from each scenario's kind;
+    their units are the metric keys' own."""
+    kinds = {scenario.name: scenario for scenario in map(get_scenario, study.scenarios)}
+    return {name: dict(scenario.key_metrics) for name, scenario in kinds.items()}
 
 
-def summary_markdown(study: Study, summary: dict[str, Any], rows: Sequence[dict[str, Any]]
-                     ) -> str:
+def summary_markdown(study: Study, summary: dict[str, Any]) -> str:
     """Median [5 %, 95 %] per scenario, key metric and controller; reductions against the
     baseline with the fraction of cases won."""
-    kinds = _kinds(rows)
+    key_metrics = _key_metrics(study)
     cases = (f"{len(study.cases)} cases" if summary["complete"] else
              f"{summary['computed']} of {len(study.cases)} cases")
     lines = [f"### Study `{study.name}`: {cases}, "
@@ -61,9 +52,9 @@ def summary_markdown(study: Study, summary: dict[str, Any], rows: Sequence[dict[
                      "(rerun the same command to finish); the tables are over the "
                      f"{summary['computed']} computed.\n")
     for scenario, entry in summary["scenarios"].items():
-        metrics = [m for m in KEY_METRICS[kinds.get(scenario, "point_to_point")]
-                   if m in entry["metrics"]]
-        header = " | ".join(f"{_NAMES[m]} ({_unit(m).label})" for m in metrics)
+        names = key_metrics[scenario]
+        metrics = [m for m in names if m in entry["metrics"]]
+        header = " | ".join(f"{names[m]} ({_unit(m).label})" for m in metrics)
         lines += [f"`{scenario}`, median [5 %, 95 %] over the cases; against the baseline: "
                   "median reduction, and the share of cases it wins:\n",
                   f"| controller | {header} |", "| --- |" + " --- |" * len(metrics)]
@@ -148,8 +139,9 @@ def write_figures(study: Study, rows: Sequence[dict[str, Any]], folder: pathlib.
     folder.mkdir(parents=True, exist_ok=True)
     written = []
     ok = [r for r in rows if r.get("status") == "ok"]
-    for scenario, kind in _kinds(rows).items():
-        for metric in KEY_METRICS[kind]:
+    key_metrics = _key_metrics(study)
+    for scenario in dict.fromkeys(r["scenario"] for r in ok):
+        for metric, name in key_metrics[scenario].items():
             unit = _unit(metric)
             data = [[unit(r[metric]) for r in ok if r["scenario"] == scenario
                      and r["controller"] == c and r.get(metric) is not None]
@@ -166,11 +158,11 @@ def write_figures(study: Study, rows: Sequence[dict[str, Any]], folder: pathlib.
             ax.yaxis.set_major_formatter(plain)
             ax.yaxis.set_minor_formatter(plain if _decades(data) < 1.5 else
                                          matplotlib.ticker.NullFormatter())
-            ax.set_ylabel(f"{_NAMES[metric]} ({unit.label})")
+            ax.set_ylabel(f"{name} ({unit.label})")
             ax.set_title(f"{study.name}: {scenario}", fontsize=10)
             ax.grid(alpha=0.3, which="both")
             written.append(_save(fig, folder / f"{scenario}_{metric}_box.png", plt))
-            written += _reduction_figures(study, ok, scenario, metric, folder, plt)
+            written += _reduction_figures(study, ok, scenario, (metric, name), folder, plt)
     return written
 
 
@@ -180,10 +172,12 @@ def _decades(data: Sequence[Sequence[float]]) -> float:
     return math.log10(max(values) / min(values)) if values else 0.0
 
 
-def _reduction_figures(study: Study, ok: Sequence[dict[str, Any]], scenario: str, metric: str,
-                       folder: pathlib.Path, plt: Any) -> list[pathlib.Path]:
+def _reduction_figures(study: Study, ok: Sequence[dict[str, Any]], scenario: str,
+                       key: tuple[str, str], folder: pathlib.Path, plt: Any
+                       ) -> list[pathlib.Path]:
     from gantry_twin.twin.viewing.palette import controller_color
 
+    metric, title = key
     baseline = study.controllers[0]
     base = {r["case"]: r[metric] for r in ok if r["scenario"] == scenario
             and r["controller"] == baseline and r.get(metric)}
@@ -208,7 +202,7 @@ def _reduction_figures(study: Study, ok: Sequence[dict[str, Any]], scenario: str
         ax.axhline(0.0, color="grey", lw=0.7)
         ax.set_xlabel(f"{'model' if kind == 'model' else 'machine'} {symbol} error (%)")
         ax.set_ylabel(f"reduction vs {baseline} (%)")
-        ax.set_title(f"{_NAMES[metric]}: {study.name}, {scenario}", fontsize=10)
+        ax.set_title(f"{title}: {study.name}, {scenario}", fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
         written.append(_save(fig, folder / f"{scenario}_{metric}_vs_{column}.png", plt))
@@ -277,7 +271,7 @@ def _one_study(args: argparse.Namespace, study: Study, folder: pathlib.Path) -> 
                                                       say=_say))
     except ClusterError as error:
         raise InputError(f"--scheduler: {error}") from None
-    text = summary_markdown(study, summarise(study, result.rows, result.missing), result.rows)
+    text = summary_markdown(study, summarise(study, result.rows, result.missing))
     text += "\n" + claims_markdown(study, result.rows)
     try:
         write_text(folder / "summary.md", text)

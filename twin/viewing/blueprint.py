@@ -58,14 +58,15 @@ def frames(shown: dict[str, list[np.ndarray]]) -> dict[str, rrb.VisualBounds2D]:
             if sum(map(len, points))}
 
 
-def _layout(prefixes: Sequence[str], name: str, ballbar: bool,
+def _layout(prefixes: Sequence[str], name: str, extra: tuple[str, str] | None,
             views: dict[str, rrb.VisualBounds2D]) -> rrb.Horizontal:
     """Scenes, tool path and metrics on the left; one plot per signal on the right.
 
     Every plot overlays the controllers in their colours; its legend sits in the
-    top right corner, where the traces have settled. A ballbar tab has a column of
-    its own between them: each controller's radius error, framed on its own circle
-    (one view for all would be framed on the worst).
+    top right corner, where the traces have settled. A tab whose scenario kind adds a
+    2D view (``extra``: its entity and the column's title; the ballbar's) has a column
+    of its own between them: each controller's view framed on its own data (one view for
+    all would be framed on the worst).
     """
     group = prefixes[0].rpartition("/")[0]
     scenes: list[Any] = [rrb.Spatial3DView(origin=f"/{p}/scene",
@@ -80,13 +81,14 @@ def _layout(prefixes: Sequence[str], name: str, ballbar: bool,
                                 contents=[f"+ /{p}/{entity}" for p in prefixes])
              for entity, title in _PLOTS]
     columns: list[Any] = [rrb.Vertical(*scenes)]
-    if ballbar:  # a tab's title names the column; each view only its controller
+    if extra is not None:  # a tab's title names the column; each view only its controller
+        view, title = extra
         columns.append(rrb.Tabs(rrb.Grid(*[rrb.Spatial2DView(
-            origin="/", name=p.rpartition("/")[2], contents=[f"+ /{p}/ballbar/**"],
-            visual_bounds=views.get(f"{p}/ballbar")) for p in prefixes], grid_columns=2,
-            name=f"ballbar: radius error x{BALLBAR_GAIN:g}, each on its own circle")))
+            origin="/", name=p.rpartition("/")[2], contents=[f"+ /{p}/{view}/**"],
+            visual_bounds=views.get(f"{p}/{view}")) for p in prefixes], grid_columns=2,
+            name=title)))
     columns.append(rrb.Grid(*plots, grid_columns=2))
-    return rrb.Horizontal(*columns, column_shares=[2, 3, 5] if ballbar else [2, 5], name=name)
+    return rrb.Horizontal(*columns, column_shares=[2, 3, 5] if extra else [2, 5], name=name)
 
 
 def _identification_tab(campaign: Any) -> rrb.Container:
@@ -97,17 +99,18 @@ def _identification_tab(campaign: Any) -> rrb.Container:
         column_shares=[3, 2], name="identification")
 
 
-def blueprint(prefixes: Sequence[str], ballbar: Sequence[bool],
+def blueprint(prefixes: Sequence[str], extras: Sequence[tuple[str, str] | None],
               views: dict[str, rrb.VisualBounds2D], campaign: Any = None) -> rrb.Blueprint:
-    """One tab per scenario when prefixes are "scenario/controller"; ``views``: the 2D
-    views' ranges (:func:`frames`)."""
+    """One tab per scenario when prefixes are "scenario/controller"; ``extras``: per prefix,
+    the 2D view its scenario kind adds (entity, title) or None; ``views``: the 2D views'
+    ranges (:func:`frames`)."""
     groups: dict[str, list[str]] = {}
-    circles: dict[str, bool] = {}
-    for prefix, is_ballbar in zip(prefixes, ballbar, strict=True):
+    added: dict[str, tuple[str, str] | None] = {}
+    for prefix, extra in zip(prefixes, extras, strict=True):
         group = prefix.rpartition("/")[0]
         groups.setdefault(group, []).append(prefix)
-        circles[group] = circles.get(group, False) or is_ballbar
-    tabs = [_layout(members, name or "run", circles[name], views)
+        added[group] = added.get(group) or extra
+    tabs = [_layout(members, name or "run", added[name], views)
             for name, members in groups.items()]
     if campaign is not None:
         tabs.append(_identification_tab(campaign))

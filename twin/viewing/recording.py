@@ -89,26 +89,17 @@ def _send_scene(rec: rr.RecordingStream, prefix: str, run: RunResult, yaw_gain: 
                         translation=np.column_stack([zeros, y, zeros + 0.04])))
 
 
-def _send_ballbar(rec: rr.RecordingStream, prefix: str, run: RunResult) -> list[np.ndarray]:
-    """The tool point's radius error, amplified, around the reference circle (2D); returns
-    the points drawn (path, circle), m."""
-    from gantry_twin.twin.metrics import radius_error
-
-    scenario = run.scenario
-    trace = radius_error(run.recording, scenario.center, scenario.radius, run.params.L_b)
-    drawn = trace.amplified(BALLBAR_GAIN)
-    path = np.column_stack([drawn * trace.offset[:, 0] / trace.distance,
-                            drawn * trace.offset[:, 1] / trace.distance])
-    rec.log(f"{prefix}/ballbar/path", rr.LineStrips2D([path], radii=[0.0005],
-                                                      colors=[_rgb(run.controller.name)]),
-            static=True)
-    angle = np.linspace(0.0, 2.0 * math.pi, 721)
-    circle = scenario.radius * np.column_stack([np.cos(angle), np.sin(angle)])
-    rec.log(f"{prefix}/ballbar/reference", rr.LineStrips2D([circle], radii=[0.0002],
-                                                           colors=[_REFERENCE]),
-            static=True)
-    rec.log(f"{prefix}/ballbar", _FROM_ABOVE, static=True)
-    return [path, circle]
+def _send_view(rec: rr.RecordingStream, prefix: str, run: RunResult) -> list[np.ndarray]:
+    """The 2D view the run's scenario kind adds (the ballbar's radius error), seen from
+    above; returns the points drawn, m."""
+    entity = f"{prefix}/{run.scenario.view}"
+    strips = run.scenario.view_strips(run)
+    for strip in strips:
+        rec.log(f"{entity}/{strip.name}", rr.LineStrips2D(
+            [strip.points], radii=[strip.radius],
+            colors=[_REFERENCE if strip.reference else _rgb(run.controller.name)]), static=True)
+    rec.log(entity, _FROM_ABOVE, static=True)
+    return [strip.points for strip in strips]
 
 
 def write_validation(path: str | pathlib.Path, validation: dict[str, Any]) -> None:
@@ -235,7 +226,9 @@ def write_recording(path: str | pathlib.Path, runs: Sequence[RunResult],
     pathlib.Path(path).write_bytes(b"")  # fail here, clearly: the SDK only warns
     name = prefixes[0] if prefixes else "identification"
     rec = rr.RecordingStream("gantry-twin", recording_id=f"gantry-twin-{name}")
-    ballbar = [run.scenario.kind == "ballbar" for run in runs]
+    views = [None if run.scenario.view is None else (run.scenario.view,
+                                                     run.scenario.view_title())
+             for run in runs]
     rec.save(str(path))  # the blueprint comes last: it frames the 2D views on what they show
     try:
         by_tab: dict[str, list[RunResult]] = {}
@@ -248,15 +241,15 @@ def write_recording(path: str | pathlib.Path, runs: Sequence[RunResult],
                 _send_series(rec, prefix, run)
                 shown.setdefault(f"{prefix.rpartition('/')[0]}/toolpath", []).extend(
                     _send_toolpath(rec, prefix, run))
-            if run.scenario.kind == "ballbar" and run.recording.ticks > 1:
-                shown[f"{prefix}/ballbar"] = _send_ballbar(rec, prefix, run)
+            if run.scenario.view is not None and run.recording.ticks > 1:
+                shown[f"{prefix}/{run.scenario.view}"] = _send_view(rec, prefix, run)
         for tab, members in by_tab.items():
             rec.log(f"{tab}/metrics", rr.TextDocument(_metrics_markdown(members),
                                                       media_type="text/markdown"), static=True)
         if campaign is not None:
             send_identification(rec, campaign, table)
         # As rec.save(path, default_blueprint) sends it: the default, not forced on a viewer.
-        rec.send_blueprint(blueprint(prefixes, ballbar, frames(shown), campaign),
+        rec.send_blueprint(blueprint(prefixes, views, frames(shown), campaign),
                            make_active=False, make_default=True)
     finally:
         rec.flush()
