@@ -25,26 +25,31 @@ from . import interrupt
 from .injection import Injection
 from .machine import resolve_seed
 from .metrics import relative_reduction
-from .scenarios import MAX_DURATION_S, Scenario
+from .scenarios import KINDS, MAX_DURATION_S, Scenario
 from .session import RunResult, run_scenario
 from .supervision import DEFAULT_LIMITS, Limits
 
-__all__ = ["LOWER_IS_BETTER", "Comparison", "compare", "reduction"]
+__all__ = ["LOWER_IS_BETTER", "Comparison", "compare", "lower_is_better", "reduction"]
 
 LOWER_IS_BETTER = (
     "peak_tracking_error_m", "rms_tracking_error_m", "peak_y_error_m", "peak_sync_error_m",
     "settling_from_start_s", "settling_after_reference_s", "peak_force_N", "peak_force_y_N",
     "peak_yaw_rad",
-    "max_radius_error_m", "mean_radius_error_m", "circular_deviation_m",
-    "iso_circular_deviation_m",
 )
-"""Metrics for which ``reduction`` is reported."""
+"""Metrics of every run for which ``reduction`` is reported; each scenario kind adds those
+of its own metrics that are lower-is-better (:func:`lower_is_better`)."""
+
+
+def lower_is_better() -> tuple[str, ...]:
+    """Every metric for which ``reduction`` is reported: the common ones, then the kinds'."""
+    return tuple(dict.fromkeys(LOWER_IS_BETTER + tuple(
+        metric for cls in KINDS.values() for metric in cls.lower_is_better)))
 
 
 def reduction(baseline: dict[str, Any], other: dict[str, Any]) -> dict[str, float | None]:
     """:func:`relative_reduction` ``1 - other / baseline`` per metric the baseline has."""
     return {key: relative_reduction(baseline[key], other.get(key))
-            for key in LOWER_IS_BETTER if key in baseline}
+            for key in lower_is_better() if key in baseline}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .compare import LOWER_IS_BETTER
+from .compare import lower_is_better
 from .metrics import relative_reduction
 from .study import Case, Study, StudyFileError
 
@@ -247,7 +247,7 @@ def summarise(study: Study, rows: Sequence[dict[str, Any]], missing: Sequence[in
         by_case.setdefault((row["scenario"], row["case"]), {})[row["controller"]] = row
     for scenario in dict.fromkeys(row["scenario"] for row in rows):
         cases = [c for (s, _), c in by_case.items() if s == scenario]
-        metrics = [m for m in LOWER_IS_BETTER if any(m in r for c in cases for r in c.values())]
+        metrics = [m for m in lower_is_better() if any(m in r for c in cases for r in c.values())]
         table: dict[str, Any] = {}
         for metric in metrics:
             table[metric] = {name: _controller_stats(cases, name, baseline, metric)

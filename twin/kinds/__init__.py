@@ -4,9 +4,9 @@ A kind is a frozen dataclass deriving :class:`Scenario`, in a module of its own,
 in ``twin.scenarios`` by one line (``register_kind``). It carries what is specific to it:
 its TOML keys (``required_keys``, ``optional_keys``) and their checks (``__post_init__``),
 its set-points (:meth:`Scenario.reference`), the metrics it adds to a run's
-(:meth:`Scenario.metrics`), the key metrics of study tables and figures
-(``key_metrics``) and the 2D view it adds to a run's tab in a recording (``view``,
-:meth:`Scenario.view_title`, :meth:`Scenario.view_strips`).
+(:meth:`Scenario.metrics`; those compared: ``lower_is_better``), the key metrics of
+study tables and figures (``key_metrics``) and the 2D view it adds to a run's tab in a
+recording (``view``, :meth:`Scenario.view_title`, :meth:`Scenario.view_strips`).
 """
 
 from __future__ import annotations
@@ -63,6 +63,8 @@ class Scenario(abc.ABC):
     """Keys it may hold."""
     key_metrics: ClassVar[tuple[tuple[str, str], ...]]
     """(metric key, what the summaries call it) a study's tables and figures show."""
+    lower_is_better: ClassVar[tuple[str, ...]] = ()
+    """Metrics :meth:`metrics` adds for which comparisons report a reduction."""
     view: ClassVar[str | None] = None
     """The entity (under a run's prefix) of the 2D view the kind adds to a recording."""
 

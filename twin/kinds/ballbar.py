@@ -50,6 +50,8 @@ class Ballbar(Scenario):
     optional_keys = ("description", "laps", "override_limits")
     key_metrics = (("max_radius_error_m", "ballbar max radius error"),
                    ("mean_radius_error_m", "ballbar mean radius error"))
+    lower_is_better = ("max_radius_error_m", "mean_radius_error_m", "circular_deviation_m",
+                       "iso_circular_deviation_m")
     view = "ballbar"
 
     def __post_init__(self) -> None:
