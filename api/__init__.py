@@ -9,8 +9,10 @@ Everything a study needs, from one import::
 
 - parameter sets: :data:`TABLE_I`, :class:`GantryParameters`, :func:`load_parameters`;
 - realism: :class:`Realism` and its phenomena (:class:`Encoder`, :class:`Cogging`, ...),
-  :func:`parse_realism`, :data:`EXACT`;
-- scenarios: :data:`SCENARIOS`, :func:`get_scenario`, :func:`load_scenario`;
+  :func:`parse_realism`, :data:`EXACT`; a new phenomenon: a :class:`Phenomenon`
+  registered by :func:`register_phenomenon`;
+- scenarios: :data:`SCENARIOS`, :func:`get_scenario`, :func:`load_scenario`; a new
+  kind of scenario: a :class:`Scenario` registered by :func:`register_kind`;
 - the twin: :class:`GantryTwin`, :func:`simulate`, :class:`Recording`;
 - runs: :func:`run_scenario` (a controller name or instance), :func:`compare`, with
   their :class:`Limits`, :class:`Injection`, :class:`Compensation`; :func:`measure_loops`
@@ -76,16 +78,18 @@ if TYPE_CHECKING:  # the one list of the API: a line per name, from its home mod
     from gantry_twin.models import GantryParameters as GantryParameters
     from gantry_twin.models import ModalModel as ModalModel
     from gantry_twin.models import load_parameters as load_parameters
+    from gantry_twin.models.phenomena import BaseMode as BaseMode
+    from gantry_twin.models.phenomena import Cogging as Cogging
+    from gantry_twin.models.phenomena import Drive as Drive
+    from gantry_twin.models.phenomena import Encoder as Encoder
+    from gantry_twin.models.phenomena import FrictionVariation as FrictionVariation
+    from gantry_twin.models.phenomena import LuGre as LuGre
+    from gantry_twin.models.phenomena import Phenomenon as Phenomenon
+    from gantry_twin.models.phenomena import Saturation as Saturation
     from gantry_twin.models.realism import EXACT as EXACT
-    from gantry_twin.models.realism import BaseMode as BaseMode
-    from gantry_twin.models.realism import Cogging as Cogging
-    from gantry_twin.models.realism import Drive as Drive
-    from gantry_twin.models.realism import Encoder as Encoder
-    from gantry_twin.models.realism import FrictionVariation as FrictionVariation
-    from gantry_twin.models.realism import LuGre as LuGre
     from gantry_twin.models.realism import Realism as Realism
-    from gantry_twin.models.realism import Saturation as Saturation
     from gantry_twin.models.realism import parse_realism as parse_realism
+    from gantry_twin.models.realism import register_phenomenon as register_phenomenon
     from gantry_twin.twin import SCENARIOS as SCENARIOS
     from gantry_twin.twin import GantryTwin as GantryTwin
     from gantry_twin.twin import Recording as Recording
@@ -101,11 +105,13 @@ if TYPE_CHECKING:  # the one list of the API: a line per name, from its home mod
     from gantry_twin.twin.frf import Excitation as Excitation
     from gantry_twin.twin.frf import FrfData as FrfData
     from gantry_twin.twin.injection import Injection as Injection
+    from gantry_twin.twin.kinds import Scenario as Scenario
+    from gantry_twin.twin.kinds import Strip as Strip
+    from gantry_twin.twin.kinds.ballbar import Ballbar as Ballbar
+    from gantry_twin.twin.kinds.point_to_point import PointToPoint as PointToPoint
     from gantry_twin.twin.metrics import circle_metrics as circle_metrics
-    from gantry_twin.twin.scenarios import Ballbar as Ballbar
-    from gantry_twin.twin.scenarios import PointToPoint as PointToPoint
-    from gantry_twin.twin.scenarios import Scenario as Scenario
     from gantry_twin.twin.scenarios import load_scenario as load_scenario
+    from gantry_twin.twin.scenarios import register_kind as register_kind
     from gantry_twin.twin.session import FrfResult as FrfResult
     from gantry_twin.twin.session import measure_loops as measure_loops
     from gantry_twin.twin.study import Study as Study

@@ -101,7 +101,7 @@ def test_report_and_recording_draw_the_radius_error_of_the_metrics(
     logged: list[tuple[str, object]] = []
     stream = types.SimpleNamespace(log=lambda path, item, static=False: logged.append((path,
                                                                                      item)))
-    viewing._send_ballbar(stream, "run", run)  # type: ignore[arg-type]
+    viewing._send_view(stream, "run", run)  # type: ignore[arg-type]
     assert len(calls) == 2 and (tmp_path / "fig7.png").exists()
     # The path and its circle, then the view's from-above transform.
     assert [path for path, _ in logged] == ["run/ballbar/path", "run/ballbar/reference",

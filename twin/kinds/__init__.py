@@ -19,10 +19,7 @@ import numpy as np
 
 from gantry_twin.controllers import Reference
 from gantry_twin.models.validation import check_number
-
-if TYPE_CHECKING:
-    from gantry_twin.twin.runner import Recording
-    from gantry_twin.twin.session import RunResult
+from gantry_twin.twin.runner import Recording
 
 __all__ = ["A_MAX_M_S2", "STROKE_M", "V_MAX_M_S", "Scenario", "Strip", "check_machine_limits",
            "check_point"]
@@ -89,8 +86,9 @@ class Scenario(abc.ABC):
         """Title of the recording's column of :attr:`view`, one view per controller."""
         return str(self.view)
 
-    def view_strips(self, run: RunResult) -> list[Strip]:
-        """The lines of :attr:`view` for ``run`` (two ticks or more)."""
+    def view_strips(self, recording: Recording, rail_spacing: float) -> list[Strip]:
+        """The lines of :attr:`view` for a run's ``recording`` (two ticks or more) on a
+        machine of ``rail_spacing`` (L_b, m)."""
         return []
 
 

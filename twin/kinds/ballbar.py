@@ -4,18 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gantry_twin.controllers import BallbarPath, Reference, ballbar
 from gantry_twin.models.validation import check_fields
+from gantry_twin.twin.runner import Recording
 
 from . import Scenario, Strip, check_machine_limits, check_point
-
-if TYPE_CHECKING:
-    from gantry_twin.twin.runner import Recording
-    from gantry_twin.twin.session import RunResult
 
 __all__ = ["Ballbar"]
 
@@ -95,12 +91,12 @@ class Ballbar(Scenario):
 
         return f"ballbar: radius error x{BALLBAR_GAIN:g}, each on its own circle"
 
-    def view_strips(self, run: RunResult) -> list[Strip]:
+    def view_strips(self, recording: Recording, rail_spacing: float) -> list[Strip]:
         """The tool point's radius error, amplified, around the reference circle, m."""
         from gantry_twin.twin.metrics import radius_error
         from gantry_twin.twin.viewing.blueprint import BALLBAR_GAIN
 
-        trace = radius_error(run.recording, self.center, self.radius, run.params.L_b)
+        trace = radius_error(recording, self.center, self.radius, rail_spacing)
         drawn = trace.amplified(BALLBAR_GAIN)
         path = np.column_stack([drawn * trace.offset[:, 0] / trace.distance,
                                 drawn * trace.offset[:, 1] / trace.distance])

@@ -93,7 +93,7 @@ def _send_view(rec: rr.RecordingStream, prefix: str, run: RunResult) -> list[np.
     """The 2D view the run's scenario kind adds (the ballbar's radius error), seen from
     above; returns the points drawn, m."""
     entity = f"{prefix}/{run.scenario.view}"
-    strips = run.scenario.view_strips(run)
+    strips = run.scenario.view_strips(run.recording, run.params.L_b)
     for strip in strips:
         rec.log(f"{entity}/{strip.name}", rr.LineStrips2D(
             [strip.points], radii=[strip.radius],
