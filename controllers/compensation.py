@@ -29,7 +29,7 @@ from typing import Any
 
 from gantry_twin.models import GantryParameters
 from gantry_twin.models.laws import coulomb_friction, detent_force, friction_ripple
-from gantry_twin.models.realism import LuGre
+from gantry_twin.models.phenomena import LuGre
 from gantry_twin.models.validation import NON_NEGATIVE, POSITIVE, check_number, read_toml
 
 from .base import AXES, DEFAULT_CONTROL_RATE_HZ, Controller
@@ -40,7 +40,7 @@ __all__ = ["AXES", "LUGRE_KEYS", "Compensated", "Compensation", "CompensationFil
 LUGRE_KEYS = {"static_ratio": "static_ratio", "stribeck_m_s": "stribeck_velocity",
               "stiffness_N_m": "bristle_stiffness", "damping_N_s_m": "bristle_damping"}
 """A compensation file's ``[lugre.AXIS]`` keys (the unit in each name) and the
-:class:`~gantry_twin.models.realism.LuGre` fields they set."""
+:class:`~gantry_twin.models.phenomena.LuGre` fields they set."""
 
 
 class CompensationFileError(ValueError):

@@ -7,7 +7,7 @@ and the estimators all evaluate these.
 - the detent (cogging) force of a PMLSM and the friction's ripple along the stroke;
 - the mass matrix's M12 and M22 (eq. 12).
 
-LuGre friction is :class:`gantry_twin.models.realism.LuGre`, its parameters and its law.
+LuGre friction is :class:`gantry_twin.models.phenomena.LuGre`, its parameters and its law.
 
 Every law takes floats or numpy arrays. A float in gives a float out computed with
 ``math`` exactly as the scalar callers always have; an array is computed with numpy

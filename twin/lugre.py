@@ -9,7 +9,7 @@ dz/dq = 1 - sigma0 sign(v) z / g, it has an exact solution for g held fixed::
 
 which reduces to z0 + (q - q0) in pre-sliding and to the steady deflection
 g / sigma0 while sliding, stable for any step (the law and its parameters are
-:class:`gantry_twin.models.realism.LuGre`, the controllers' LuGre feedforward uses the
+:class:`gantry_twin.models.phenomena.LuGre`, the controllers' LuGre feedforward uses the
 same). Each integrator stage evaluates it from the step's start (q0, z0) to the
 stage's position with g at the stage's velocity (:meth:`LuGreFriction.force`,
 called by the stage hook ``twin.plant.AxisForces``); the end of each step
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import mujoco
 
-from gantry_twin.models.realism import LuGre
+from gantry_twin.models.phenomena import LuGre
 
 from .friction import JOINTS, Factor
 

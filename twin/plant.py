@@ -24,7 +24,7 @@ import mujoco
 import numpy as np
 
 from gantry_twin.models import GantryParameters
-from gantry_twin.models.realism import Cogging, Drive, Encoder, FrictionVariation, Phenomenon
+from gantry_twin.models.phenomena import Cogging, Drive, Encoder, FrictionVariation, Phenomenon
 
 from .friction import JOINTS, IdealCoulomb
 from .lugre import LuGreFriction
