@@ -10,7 +10,9 @@ The base mode and saturation are MJCF structure
   mean over each control period;
 - :class:`AxisForces`: detent force and the position-dependent part of the
   friction, evaluated at every integrator stage (RK4 calls the hook at each),
-  written to ``qfrc_applied`` (and, with MuJoCo's soft friction, ``dof_frictionloss``).
+  written to ``qfrc_applied`` (and, with MuJoCo's soft friction, ``dof_frictionloss``);
+- :func:`in_loop`: all of these for one run of a twin, with the hooks of registered
+  phenomena (``Phenomenon.measure`` after the encoders, ``stage_force`` at every stage).
 """
 
 from __future__ import annotations
