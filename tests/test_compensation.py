@@ -39,8 +39,7 @@ from gantry_twin.twin.session import run_scenario
 
 # A machine the defaults were never tuned for: another pitch, amplitudes, phases, ripple and
 # base mode, with every other phenomenon of the paper set (LuGre, encoder, drive, saturation).
-OTHER = dataclasses.replace(
-    load_realism(PAPER_REALISM_TOML),
+OTHER = load_realism(PAPER_REALISM_TOML).replace(
     base=BaseMode(frequency_hz=31.0, modal_mass=300.0, damping_ratio=0.02),
     cogging=Cogging(amplitude=(5.0, 11.0, 3.0), pitch=0.0315, phase=(2.0, -0.7, 1.1)),
     friction=FrictionVariation(amplitude=0.12, wavelength=0.07, phase=(0.5, 3.0, -2.0)))

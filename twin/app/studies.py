@@ -141,7 +141,7 @@ def write_figures(study: Study, rows: Sequence[dict[str, Any]], folder: pathlib.
     ok = [r for r in rows if r.get("status") == "ok"]
     key_metrics = _key_metrics(study)
     for scenario in dict.fromkeys(r["scenario"] for r in ok):
-        for metric, name in key_metrics[scenario].items():
+        for metric, title in key_metrics[scenario].items():
             unit = _unit(metric)
             data = [[unit(r[metric]) for r in ok if r["scenario"] == scenario
                      and r["controller"] == c and r.get(metric) is not None]
@@ -158,11 +158,11 @@ def write_figures(study: Study, rows: Sequence[dict[str, Any]], folder: pathlib.
             ax.yaxis.set_major_formatter(plain)
             ax.yaxis.set_minor_formatter(plain if _decades(data) < 1.5 else
                                          matplotlib.ticker.NullFormatter())
-            ax.set_ylabel(f"{name} ({unit.label})")
+            ax.set_ylabel(f"{title} ({unit.label})")
             ax.set_title(f"{study.name}: {scenario}", fontsize=10)
             ax.grid(alpha=0.3, which="both")
             written.append(_save(fig, folder / f"{scenario}_{metric}_box.png", plt))
-            written += _reduction_figures(study, ok, scenario, (metric, name), folder, plt)
+            written += _reduction_figures(study, ok, scenario, (metric, title), folder, plt)
     return written
 
 
