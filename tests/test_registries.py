@@ -107,9 +107,11 @@ def test_compare_and_its_recording_show_the_kinds_view(registered: tuple[str, st
         assert f"/{controller}/toolpath/measured" in strips
 
 
-def test_a_sweep_runs_the_new_kind_under_the_new_phenomenon(registered: tuple[str, str],
-                                                            tmp_path: pathlib.Path) -> None:
+def test_a_sweep_runs_the_new_kind_under_the_new_phenomenon(
+        registered: tuple[str, str], tmp_path: pathlib.Path,
+        monkeypatch: pytest.MonkeyPatch) -> None:
     """On an in-process cluster: its worker sees the registrations of this process."""
+    import matplotlib.axes
     from distributed import LocalCluster
 
     hop, push = registered
@@ -128,5 +130,10 @@ def test_a_sweep_runs_the_new_kind_under_the_new_phenomenon(registered: tuple[st
     entry = summary["scenarios"]["hop"]["metrics"]["peak_landing_error_m"]
     assert entry["decoupled"]["n"] == 1 and "reduction" in entry["decoupled"]
     assert "peak landing error (µm)" in summary_markdown(study, summary)
+    labels: list[str] = []
+    set_ylabel = matplotlib.axes.Axes.set_ylabel
+    monkeypatch.setattr(matplotlib.axes.Axes, "set_ylabel", lambda ax, text, **kw: (
+        labels.append(text), set_ylabel(ax, text, **kw))[1])
     figures = write_figures(study, result.rows, tmp_path / "figures")
     assert tmp_path / "figures" / "hop_peak_landing_error_m_box.png" in figures
+    assert "peak landing error (µm)" in labels  # the box plot names the kind's key metric
