@@ -32,6 +32,7 @@ from .phenomena import (
     Phenomenon,
     Saturation,
 )
+from .registry import Registry
 from .validation import check_keys, read_toml
 
 __all__ = [
@@ -62,25 +63,16 @@ class RealismFileError(ValueError):
     """A realism file or preset could not be used; the message names file and key."""
 
 
-_BUILT_IN = (BaseMode, Cogging, FrictionVariation, LuGre, Encoder, Drive, Saturation)
-_REGISTRY: dict[str, type[Phenomenon]] = {cls.section: cls for cls in _BUILT_IN}
-PHENOMENA = tuple(_REGISTRY)
+_REGISTRY: Registry[type[Phenomenon]] = Registry(
+    "section", "a phenomenon needs a section name",
+    (BaseMode, Cogging, FrictionVariation, LuGre, Encoder, Drive, Saturation),
+    "'{name}' is built in")
+PHENOMENA = _REGISTRY.built_in
 """Section names of the built-in phenomena; :func:`phenomena` adds the registered ones."""
-
-
-def register_phenomenon(cls: type[Phenomenon]) -> type[Phenomenon]:
-    """Adds a phenomenon (a frozen dataclass deriving :class:`Phenomenon`) by its section."""
-    if not isinstance(getattr(cls, "section", None), str) or cls.section in _REGISTRY:
-        raise ValueError(f"{cls.__name__}: a phenomenon needs a section name of its own")
-    _REGISTRY[cls.section] = cls
-    return cls
-
-
-def unregister_phenomenon(section: str) -> None:
-    """Takes a registered phenomenon out again; the built-in ones stay."""
-    if section in PHENOMENA:
-        raise ValueError(f"'{section}' is built in")
-    del _REGISTRY[section]
+register_phenomenon = _REGISTRY.register
+"""Adds a phenomenon (a frozen dataclass deriving :class:`Phenomenon`) by its section."""
+unregister_phenomenon = _REGISTRY.unregister
+"""Takes a registered phenomenon out again; the built-in ones stay."""
 
 
 def phenomena() -> tuple[str, ...]:

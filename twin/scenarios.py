@@ -9,6 +9,7 @@ from __future__ import annotations
 import pathlib
 from typing import Any
 
+from gantry_twin.models.registry import Registry
 from gantry_twin.models.validation import read_toml
 
 from .kinds import STROKE_M, Scenario
@@ -22,25 +23,14 @@ __all__ = ["KINDS", "MAX_DURATION_S", "SCENARIOS", "STROKE_M", "Ballbar", "Point
 MAX_DURATION_S = 120.0
 """Longest scenario run without ``--max-duration``, simulated s (1.2 million ticks at 10 kHz)."""
 
-KINDS: dict[str, type[Scenario]] = {cls.kind: cls for cls in (PointToPoint, Ballbar)}
+KINDS: Registry[type[Scenario]] = Registry(
+    "kind", "a scenario kind needs a 'kind' name", (PointToPoint, Ballbar),
+    "kind '{name}' is built in")
 """The scenario kinds by their ``kind`` key, in the order errors list them."""
-_BUILT_IN = tuple(KINDS)
-
-
-def register_kind(cls: type[Scenario]) -> type[Scenario]:
-    """Adds a scenario kind (a frozen dataclass deriving ``twin.kinds.Scenario``)."""
-    if not isinstance(getattr(cls, "kind", None), str) or cls.kind in KINDS:
-        raise ValueError(f"{cls.__name__}: a scenario kind needs a 'kind' name of its own")
-    KINDS[cls.kind] = cls
-    return cls
-
-
-def unregister_kind(kind: str) -> None:
-    """Takes a registered kind out again; the built-in ones stay."""
-    if kind in _BUILT_IN:
-        raise ValueError(f"kind '{kind}' is built in")
-    del KINDS[kind]
-
+register_kind = KINDS.register
+"""Adds a scenario kind (a frozen dataclass deriving ``twin.kinds.Scenario``)."""
+unregister_kind = KINDS.unregister
+"""Takes a registered kind out again; the built-in ones stay."""
 
 
 SCENARIOS: dict[str, Scenario] = {
