@@ -198,6 +198,8 @@ def _yaw_rates(bench: Bench, program: Program, signals: Signals, known: Known,
     fit = least_squares({"c_b": signals.omega[rows], "offset": np.ones(len(rows)),
                          "coulomb": coulomb_sign(signals.set_velocity[rows, 0]),
                          "spring": signals.theta[rows]}, target)
+    spring = fit["spring"] * signals.theta[rows]  # drawn against Θ̇ alone, as the paper does
+    fit = dataclasses.replace(fit, target=fit.target - spring, prediction=fit.prediction - spring)
     return {"torque": fit}, {"c_b": fit["c_b"]}
 
 
