@@ -16,7 +16,9 @@ Everything a study needs, from one import::
 - the twin: :class:`GantryTwin`, :func:`simulate`, :class:`Recording`;
 - runs: :func:`run_scenario` (a controller name or instance), :func:`compare`, with
   their :class:`Limits`, :class:`Injection`, :class:`Compensation`; :func:`measure_loops`
-  (plant and loops in the frequency domain); studies: :func:`load_study`;
+  (plant and loops in the frequency domain); studies: :func:`load_study`, and a study
+  whose cases are something else (``identify = true``: the campaign on each machine): a
+  :class:`StudyKind` registered by :func:`register_study_kind`;
 - metrics: :func:`compute_metrics`, :func:`circle_metrics`;
 - identification: :func:`identify` (also under realism, its maps first), the campaign
   :func:`run_campaign` on a :class:`Bench`;
@@ -116,6 +118,8 @@ if TYPE_CHECKING:  # the one list of the API: a line per name, from its home mod
     from gantry_twin.twin.session import measure_loops as measure_loops
     from gantry_twin.twin.study import Study as Study
     from gantry_twin.twin.study import load_study as load_study
+    from gantry_twin.twin.study_kinds import StudyKind as StudyKind
+    from gantry_twin.twin.study_kinds import register_study_kind as register_study_kind
     from gantry_twin.twin.supervision import Fault as Fault
     from gantry_twin.twin.supervision import Limits as Limits
 
@@ -135,11 +139,16 @@ _HOME = _homes()
 """Where each name lives. Imported on first use, so ``import gantry_twin.controllers``
 stays free of MuJoCo (PEP 562)."""
 __all__ = sorted(_HOME)
+_WITH = {"load_study": "gantry_twin.identification"}
+"""Names whose use needs another module loaded: a study file may use the study kind the
+identification registers (``identify = true``)."""
 
 
 def __getattr__(name: str) -> Any:
     if name not in _HOME:
         raise AttributeError(f"module 'gantry_twin' has no attribute {name!r}")
+    if name in _WITH:
+        importlib.import_module(_WITH[name])
     value = getattr(importlib.import_module(_HOME[name]), name)
     globals()[name] = value
     return value

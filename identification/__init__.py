@@ -6,6 +6,7 @@ error, a bias bound and the 95 % interval of both.
 """
 
 from .bench import Bench
+from .calibration import CampaignStudy  # registers the study key identify = true
 from .campaign import EXPERIMENTS, Campaign, run_campaign
 from .comparison import comparison
 from .experiments import Experiment, ExperimentResult
@@ -18,6 +19,7 @@ __all__ = [
     "EXPERIMENTS",
     "Bench",
     "Campaign",
+    "CampaignStudy",
     "Estimate",
     "Experiment",
     "ExperimentResult",

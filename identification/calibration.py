@@ -26,26 +26,21 @@ from typing import Any
 
 import numpy as np
 
-from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
+from gantry_twin.models import TABLE_I, UNTUNED, GantryParameters, load_parameters
 from gantry_twin.models.realism import Realism, parse_realism
 from gantry_twin.twin import GantryTwin
+from gantry_twin.twin.study_kinds import StudyKind, register_study_kind
 
 from .bench import Bench
 from .campaign import SPLITS, run_campaign
 from .comparison import SUM_LABELS, comparison
 
-__all__ = ["ENCODER_INTERVAL", "UNTUNED", "campaign_bench", "campaign_case", "summarise"]
+__all__ = ["ENCODER_INTERVAL", "UNTUNED", "CampaignStudy", "campaign_bench", "campaign_case",
+           "summarise"]
 
 ENCODER_INTERVAL = 20
 """Ticks per fitted interval with noisy encoders (2 ms means, as an engineer filters such
 data); 1 with exact encoders."""
-
-UNTUNED = GantryParameters(
-    m_b=15.0, m_h=6.0, m_1=8.0, m_2=12.5, J_b=15.0 * 0.9**2 / 12, J_h=6.0 * 0.2**2 / 12,
-    c_g1=25.0, c_g2=9.0, c_y=6.5, c_b1=4.0, c_b2=12.0, c_c1=9.5, c_c2=22.0, c_cy=7.0,
-    k_b1=3000.0, k_b2=1400.0, L_b=0.9, L_h=0.2, d=-0.06)
-"""A plausible gantry the campaign was never tuned for: unlike Table I in every value,
-unequal flexures, d < 0 (the test suite's ``other_machine``)."""
 
 IDENTIFIED = tuple(k for k in GantryParameters.symbols()
                    if k not in SPLITS and k not in ("L_b", "L_h")) + tuple(SUM_LABELS)
@@ -89,7 +84,7 @@ def _map_columns(document: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def campaign_case(params: GantryParameters, realism: str | Realism, seed: int
+def campaign_case(params: GantryParameters, realism: str | Realism, seed: int | None
                   ) -> dict[str, Any]:
     """One identification campaign as a flat row (the study key's case).
 
@@ -131,7 +126,9 @@ def summarise(rows: Sequence[dict[str, Any]], keys: Sequence[str] = IDENTIFIED
     """Per value over ``rows``: ``z_std`` (sample standard deviation of z), ``coverage``
     (fraction of intervals covering the truth), ``half_width_over_rms`` (median interval
     half-width over the RMS error), ``rms_rel`` (RMS error relative to the truth) and
-    ``misses`` (seeds whose interval missed)."""
+    ``misses`` (seeds whose interval missed; a study's cases, "case N", where its seeds repeat)."""
+    seeds = [r["seed"] for r in rows]
+    by_seed = len(set(seeds)) == len(seeds)
     out = {}
     for key in keys:
         true = np.array([r[f"{key}.true"] for r in rows])
@@ -145,7 +142,8 @@ def summarise(rows: Sequence[dict[str, Any]], keys: Sequence[str] = IDENTIFIED
             "coverage": float(np.mean([r[f"{key}.covered"] for r in rows])),
             "half_width_over_rms": float(np.median(half) / rms) if rms > 0 else math.inf,
             "rms_rel": rms / abs(float(true[0])) if true[0] != 0 else rms,
-            "misses": [r["seed"] for r in rows if not r[f"{key}.covered"]]}
+            "misses": [r["seed"] if by_seed else f"case {r['case']}" for r in rows
+                       if not r[f"{key}.covered"]]}
     return out
 
 
@@ -158,6 +156,28 @@ def markdown(summary: dict[str, dict[str, Any]]) -> str:
                      f"{s['half_width_over_rms']:.2f} | {100 * s['rms_rel']:.3f} % | "
                      f"{', '.join(map(str, s['misses'])) or '-'} |")
     return "\n".join(lines) + "\n"
+
+
+class CampaignStudy(StudyKind):
+    """``identify = true`` in a study file: each case is :func:`campaign_case` on the
+    case's machine, realism and seed; the summary :func:`summarise`, per value."""
+
+    key = "identify"
+    scenario = "identify"
+    controller = "campaign"
+    describe = "the identification campaign on each machine"
+    run = staticmethod(campaign_case)
+    summarise = staticmethod(summarise)
+
+    @staticmethod
+    def markdown(summary: dict[str, Any]) -> str:
+        return ("Per identified value over the cases: z = (identified - true) / std error, "
+                "its spread and mean; the share of 95 % intervals holding the true value; the "
+                "median interval half-width over the RMS error; the seeds missed:\n\n"
+                + markdown(summary))
+
+
+register_study_kind(CampaignStudy)
 
 
 def _case(job: tuple[GantryParameters, str, int]) -> dict[str, Any]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import re
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from gantry_twin.cli import main
 from gantry_twin.identification import (
     Bench,
     Campaign,
+    CampaignStudy,
     Move,
     Program,
     comparison,
@@ -22,7 +24,11 @@ from gantry_twin.identification import (
 from gantry_twin.identification.validation import validate_model
 from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
 from gantry_twin.twin import GantryTwin, get_scenario
+from gantry_twin.twin.app.studies import summary_markdown
 from gantry_twin.twin.compare import compare
+from gantry_twin.twin.study import StudyFileError, load_study
+from gantry_twin.twin.study_run import run_case
+from gantry_twin.twin.sweep_files import summarise
 
 
 def test_least_squares_recovers_known_values_and_their_spread() -> None:
@@ -215,6 +221,43 @@ def test_identify_rejects_a_bad_params_file(tmp_path: pathlib.Path,
     assert main(["identify", "--params", str(bad)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(bad) in err
+
+
+def test_an_identification_study_runs_the_campaign_as_its_case(
+        tmp_path: pathlib.Path, table_i: Campaign) -> None:
+    """`identify = true`: each case is the campaign identify runs on its machine, one row
+    of the calibration's columns; the summary is the calibration's per value."""
+    path = tmp_path / "calibration.toml"
+    path.write_text('name = "calibration"\nidentify = true\n')
+    study = load_study(path)
+    assert study.kind is CampaignStudy and len(study.cases) == 1
+    assert (study.scenarios, study.controllers) == (("identify",), ("campaign",))
+    [row] = run_case(study, study.cases[0])
+    assert (row["status"], row["scenario"], row["controller"]) == ("ok", "identify", "campaign")
+    for key in ("m_h", "c_b", "M"):
+        assert row[f"{key}.identified"] == table_i.estimates[key].value
+        assert row[f"{key}.covered"] and row[f"{key}.lo"] <= row[f"{key}.true"] <= row[f"{key}.hi"]
+    summary = summarise(study, [row])
+    assert summary["values"]["m_h"]["coverage"] == 1.0 and summary["not_ok"] == 0
+    assert "| m_h | nan | " in summary_markdown(study, summary)  # one case: z has no spread
+
+
+@pytest.mark.parametrize(("text", "named"), [
+    ('scenarios = ["p2p-sync"]', "'scenarios' has no place"),
+    ('controllers = ["independent"]', "'controllers' has no place"),
+    ("[model]\nm_h = [0.1]", "'model' has no place"),
+    ('compensation = "maps.toml"', "'compensation' has no place"),
+    ("[sample]\nn = 2\nseed = 1\nmodel = { m_h = [-0.1, 0.1] }", "[sample.model]"),
+])
+def test_an_identification_study_refuses_what_the_campaign_cannot_use(
+        tmp_path: pathlib.Path, text: str, named: str) -> None:
+    path = tmp_path / "calibration.toml"
+    path.write_text(f'name = "calibration"\nidentify = true\n{text}\n')
+    with pytest.raises(StudyFileError, match=re.escape(named)):
+        load_study(path)
+    path.write_text('name = "calibration"\nidentify = "yes"\n')
+    with pytest.raises(StudyFileError, match="'identify' must be true or false"):
+        load_study(path)
 
 
 def test_mujoco_sysid_cross_check_moves_toward_the_truth() -> None:

@@ -22,7 +22,8 @@ from gantry_twin.models import TABLE_I
 from gantry_twin.twin import sweep
 from gantry_twin.twin.compare import compare
 from gantry_twin.twin.scenarios import get_scenario
-from gantry_twin.twin.study import MAX_CASES, StudyFileError, load_study, run_case
+from gantry_twin.twin.study import MAX_CASES, StudyFileError, load_study
+from gantry_twin.twin.study_run import run_case
 from gantry_twin.twin.sweep import run_sweep
 
 BROKEN = '''

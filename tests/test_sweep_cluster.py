@@ -26,7 +26,8 @@ from conftest import wait_for
 
 from gantry_twin.cli import main
 from gantry_twin.twin import sweep
-from gantry_twin.twin.study import load_study, run_case
+from gantry_twin.twin.study import load_study
+from gantry_twin.twin.study_run import run_case
 from gantry_twin.twin.sweep import run_sweep
 
 DASK = shutil.which("dask", path=str(pathlib.Path(sys.executable).parent))

@@ -1,4 +1,4 @@
-"""Study files: what a sweep varies, its cases, and one case run.
+"""Study files: what a sweep varies and its cases (one case run: ``study_run``).
 
 A study is a TOML file (validated like every input; paths relative to it)::
 
@@ -23,6 +23,15 @@ A study is a TOML file (validated like every input; paths relative to it)::
     seed = 7
     model = { m_h = [-0.3, 0.3] }
 
+A registered study kind's key (``study_kinds``) makes each case something else:
+``identify = true`` (registered by the identification package) takes no scenarios
+and no controllers (nor [model], nor compensation: the campaign finds its own
+maps), and each case runs the campaign of ``gantry-twin identify`` on its machine
+(params, realism, seed and [true] or [sample.true] as above): one row of
+identified values, standard errors, bias bounds, intervals, z and coverage per
+value; the summary is the calibration's (z's spread, coverage, interval
+half-width over the RMS error, per value).
+
 Errors are relative to the nominal machine: [true] changes the machine while
 the controllers keep believing the nominal values (an unknown payload), [model]
 changes what they believe. ``grid = "full"`` takes every combination of the
@@ -39,8 +48,6 @@ import hashlib
 import json
 import math
 import pathlib
-import threading
-import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -53,9 +60,10 @@ from gantry_twin.models.realism import EXACT, Realism, parse_realism
 from gantry_twin.models.validation import check_keys, check_number, read_toml
 
 from .cases import MAX_CASES, Case, Cases, FullGrid, Point, Points, Sample, count_text
-from .scenarios import Scenario, get_scenario
+from .scenarios import get_scenario
+from .study_kinds import STUDY_KINDS, StudyKind
 
-__all__ = ["MAX_CASES", "Case", "Study", "StudyFileError", "load_study", "run_case"]
+__all__ = ["MAX_CASES", "Case", "Study", "StudyFileError", "load_study"]
 
 _KEYS = ("name", "scenarios", "controllers", "params", "realism", "seeds", "phases", "grid",
          "compensation", "model", "true", "sample")
@@ -86,6 +94,7 @@ class Study:
     true_symbols: tuple[str, ...]
     source: dict[str, Any]
     compensation: Compensation | None = None
+    kind: type[StudyKind] | None = None
 
     @functools.cached_property
     def digest(self) -> str:
@@ -243,18 +252,22 @@ def load_study(path: str | pathlib.Path) -> Study:
 
 
 def _parse(values: dict[str, Any], folder: pathlib.Path) -> Study:
-    unknown = sorted(set(values) - set(_KEYS))
+    known = _KEYS + tuple(STUDY_KINDS)
+    unknown = sorted(set(values) - set(known))
     if unknown:
-        raise ValueError(f"unknown key '{unknown[0]}' (known: {', '.join(_KEYS)})")
-    for key in _REQUIRED:
+        raise ValueError(f"unknown key '{unknown[0]}' (known: {', '.join(known)}; study "
+                         "kinds such as identify are registered by their packages: "
+                         "gantry_twin.identification)")
+    kind = _kind(values)
+    for key in ("name",) if kind else _REQUIRED:
         if key not in values:
             raise ValueError(f"missing key '{key}'")
     name = values["name"]
     if not isinstance(name, str) or not name.replace("-", "").replace("_", "").isalnum():
         raise ValueError(f"'name' must be letters, digits, '-' or '_', got {name!r}")
-    names = _strings("scenarios", values["scenarios"], "")
-    controllers = tuple(_resolve(c, folder, ".py") for c in _strings("controllers",
-                                                                     values["controllers"], ""))
+    names = (kind.scenario,) if kind else _strings("scenarios", values["scenarios"], "")
+    controllers = (kind.controller,) if kind else tuple(
+        _resolve(c, folder, ".py") for c in _strings("controllers", values["controllers"], ""))
     seeds = _seeds(values.get("seeds"))
     phases = values.get("phases", "fixed")
     if phases not in ("fixed", "seeded"):
@@ -266,12 +279,15 @@ def _parse(values: dict[str, Any], folder: pathlib.Path) -> Study:
     true = _relative(values.get("true", {}), "true", "")
     grid = _grid(model, true, grid_kind == "one-at-a-time")
     sample = None if "sample" not in values else _sample_spec(values["sample"], "")
+    if kind and sample is not None and any(k == "model" for k, _ in sample.columns):
+        raise ValueError(f"[sample.model] has no place in a study with {kind.key} = true: "
+                         "no controller believes a model (vary [sample.true])")
     if sample is not None and not (model or true):
         grid = ()  # the sample replaces the lone nominal point
     _check_size(names, seeds, grid, sample)
-    scenarios = tuple(_resolve(s, folder, ".toml") for s in names)
-    loaded = [get_scenario(s) for s in scenarios]
-    for controller in controllers:
+    scenarios = names if kind else tuple(_resolve(s, folder, ".toml") for s in names)
+    loaded = [] if kind else [get_scenario(s) for s in scenarios]
+    for controller in () if kind else controllers:
         check_controller(controller)
     params = TABLE_I if "params" not in values else load_parameters(
         folder / _string("params", values["params"]))
@@ -280,14 +296,38 @@ def _parse(values: dict[str, Any], folder: pathlib.Path) -> Study:
     compensation = None if "compensation" not in values else load_compensation(
         folder / _string("compensation", values["compensation"]))
     source = {**values, "params": params.as_dict(), "realism": realism.as_dict(),
-              "scenarios": [s.__repr__() for s in loaded], "controllers": list(controllers),
+              "scenarios": [s.__repr__() for s in loaded] or list(scenarios),
+              "controllers": list(controllers),
               "compensation": None if compensation is None else compensation.as_dict()}
     points = Points((grid,) if sample is None else (grid, sample.draw()))
     study = Study(name, scenarios, controllers, params, realism, seeds, phases == "seeded",
                   Cases(scenarios, seeds, points), *_symbols(grid, sample), source,
-                  compensation)
+                  compensation, kind)
     _check_machines(study, grid)
     return study
+
+
+def _kind(values: dict[str, Any]) -> type[StudyKind] | None:
+    """The study kind a registered key turns on, and the keys it must leave out."""
+    on = []
+    for key, kind in STUDY_KINDS.items():
+        if key in values:
+            if not isinstance(values[key], bool):
+                raise ValueError(f"'{key}' must be true or false, got {values[key]!r}")
+            if values[key]:
+                on.append(kind)
+    if len(on) > 1:
+        raise ValueError(f"'{on[0].key}' and '{on[1].key}' cannot both be true")
+    for key in on[0].excludes if on else ():
+        if key in values:
+            raise ValueError(f"'{key}' has no place in a study with {on[0].key} = true "
+                             f"({on[0].describe})")
+    return on[0] if on else None
+
+
+def scenario_name(study: Study, name: str) -> str:
+    """The name rows carry for ``study``'s scenario ``name`` (a built-in, a file, a kind's)."""
+    return name if study.kind is not None else get_scenario(name).name
 
 
 def _check_machines(study: Study, grid: Sequence[Point]) -> None:
@@ -342,54 +382,3 @@ def _symbols(grid: Sequence[Point], sample: _SampleSpec | None
     for kind, symbol in () if sample is None else sample.columns:
         found[kind].add(symbol)
     return tuple(sorted(found["model"])), tuple(sorted(found["true"]))
-
-
-_ONE_SIMULATION = threading.Lock()
-"""MuJoCo's control callback is one per process: a worker with several threads
-runs its cases one after the other."""
-
-
-def run_case(study: Study, case: Case) -> list[dict[str, Any]]:
-    """Every controller of ``study`` on ``case``: one row each (see ``twin.sweep``).
-
-    A controller that faults or raises gets its row with ``status`` saying so;
-    the other controllers of the case run all the same.
-    """
-    from .session import run_scenario
-
-    scenario: Scenario = get_scenario(case.scenario)
-    try:
-        true, model = study.machine(case)
-    except ValueError as error:  # a point beyond the ones checked when the file was read
-        return [{"case": case.index, "scenario": scenario.name, "controller": controller,
-                 "seed": case.seed, "status": f"error:implausible machine: {error}"[:200],
-                 "wall_s": 0.0} for controller in study.controllers]
-    realism = study.realism_of(case)
-    rows = []
-    with _ONE_SIMULATION:
-        for controller in study.controllers:
-            start = time.perf_counter()
-            row: dict[str, Any] = _row_keys(study, case, controller, true, model)
-            try:
-                run = run_scenario(scenario, controller, params=true, model_params=model,
-                                   realism=realism, seed=case.seed,
-                                   compensation=study.compensation)
-                fault = run.recording.fault
-                row["status"] = "ok" if fault is None else f"fault:{fault.name}"
-                row.update(run.metrics)
-            except Exception as error:  # a user's controller may raise anything
-                row["status"] = f"error:{type(error).__name__}: {error}"[:200]
-            row["wall_s"] = time.perf_counter() - start
-            rows.append(row)
-    return rows
-
-
-def _row_keys(study: Study, case: Case, controller: str, true: GantryParameters,
-              model: GantryParameters) -> dict[str, Any]:
-    row: dict[str, Any] = {"case": case.index, "scenario": get_scenario(case.scenario).name,
-                           "controller": controller, "seed": case.seed}
-    for symbol in study.model_symbols:
-        row[f"model.{symbol}"] = getattr(model, symbol)
-    for symbol in study.true_symbols:
-        row[f"true.{symbol}"] = getattr(true, symbol)
-    return row

@@ -37,7 +37,8 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from . import interrupt
-from .study import Case, Study, run_case
+from .study import Case, Study
+from .study_run import run_case
 from .sweep_files import prepare, summarise, write_case, write_tables, write_text
 
 __all__ = ["CONNECT_TIMEOUT_S", "NO_WORKERS_S", "ClusterError", "SweepResult", "run_sweep",
@@ -247,9 +248,9 @@ class _Run:
 
 
 def _failed(study: Study, case: Case, status: str) -> list[dict[str, Any]]:
-    from .scenarios import get_scenario
+    from .study import scenario_name
 
-    name = get_scenario(case.scenario).name
+    name = scenario_name(study, case.scenario)
     return [{"case": case.index, "scenario": name, "controller": c, "seed": case.seed,
              "status": status[:200], "wall_s": math.nan} for c in study.controllers]
 

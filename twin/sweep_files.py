@@ -237,11 +237,18 @@ def summarise(study: Study, rows: Sequence[dict[str, Any]], missing: Sequence[in
     """Per scenario, metric and controller: median, 5 % and 95 % quantiles, the worst
     case, and against the baseline (the first controller) the per-case reduction's
     quantiles and the fraction of cases it beats the baseline in; whether every case
-    was computed (``complete``, ``computed``, ``missing`` as inclusive index ranges)."""
+    was computed (``complete``, ``computed``, ``missing`` as inclusive index ranges). A
+    study kind's summary is its own over the ``ok`` rows (``values``: the calibration's per
+    identified value for ``identify``), with how many were not (``not_ok``)."""
     baseline = study.controllers[0]
     out: dict[str, Any] = {"study": study.name, "baseline": baseline, "cases": len(study.cases),
                            "complete": not missing, "computed": len(study.cases) - len(missing),
                            "missing": missing_ranges(missing), "scenarios": {}}
+    if study.kind is not None:
+        ok = [row for row in rows if row.get("status") == "ok"]
+        out.update(not_ok=len(rows) - len(ok), kind=study.kind.key,
+                   values=study.kind.summarise(ok) if ok else {})
+        return out
     by_case: dict[tuple[str, int], dict[str, dict[str, Any]]] = {}
     for row in rows:
         by_case.setdefault((row["scenario"], row["case"]), {})[row["controller"]] = row

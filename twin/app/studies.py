@@ -42,15 +42,22 @@ def _key_metrics(study: Study) -> dict[str, dict[str, str]]:
 def summary_markdown(study: Study, summary: dict[str, Any]) -> str:
     """Median [5 %, 95 %] per scenario, key metric and controller; reductions against the
     baseline with the fraction of cases won."""
-    key_metrics = _key_metrics(study)
     cases = (f"{len(study.cases)} cases" if summary["complete"] else
              f"{summary['computed']} of {len(study.cases)} cases")
-    lines = [f"### Study `{study.name}`: {cases}, "
-             f"{len(study.controllers)} controllers (baseline `{summary['baseline']}`)\n"]
+    what = (study.kind.describe if study.kind is not None else
+            f"{len(study.controllers)} controllers (baseline `{summary['baseline']}`)")
+    lines = [f"### Study `{study.name}`: {cases}, {what}\n"]
     if not summary["complete"]:
         lines.append(f"**Incomplete**: cases {_ranges(summary['missing'])} are not computed "
                      "(rerun the same command to finish); the tables are over the "
                      f"{summary['computed']} computed.\n")
+    if study.kind is not None:
+        failed = summary["not_ok"]
+        lines += [f"{failed} cases not ok (see `status` in the results).\n"] if failed else []
+        if summary["values"]:
+            lines.append(study.kind.markdown(summary["values"]))
+        return "\n".join(lines) + "\n"
+    key_metrics = _key_metrics(study)
     for scenario, entry in summary["scenarios"].items():
         names = key_metrics[scenario]
         metrics = [m for m in names if m in entry["metrics"]]
@@ -129,6 +136,8 @@ def _num(value: float) -> str:
 def write_figures(study: Study, rows: Sequence[dict[str, Any]], folder: pathlib.Path
                   ) -> list[pathlib.Path]:
     """Box plots per controller and reduction against each varied symbol, PNG."""
+    if study.kind is not None:  # its table says it all: no controller to box
+        return []
     import matplotlib
 
     matplotlib.use("Agg")
@@ -261,8 +270,8 @@ def _one_study(args: argparse.Namespace, study: Study, folder: pathlib.Path) -> 
 
     from .progress import with_progress
 
-    print(f"study {study.name}: {len(study.cases)} cases x {len(study.controllers)} "
-          f"controllers into {folder}", flush=True)
+    what = "cases" if study.kind else f"cases x {len(study.controllers)} controllers"
+    print(f"study {study.name}: {len(study.cases)} {what} into {folder}", flush=True)
     try:
         result = with_progress(len(study.cases), study.name, "case",
                                lambda done: run_sweep(study, folder, workers=args.workers,

@@ -21,7 +21,8 @@ import numpy as np
 
 from gantry_twin.controllers import BASELINE, CANDIDATE
 from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
-from gantry_twin.twin.study import Study, load_study, run_case
+from gantry_twin.twin.study import Study, load_study
+from gantry_twin.twin.study_run import run_case
 
 __all__ = ["BENCH_STUDY", "run_study_bench"]
 
