@@ -21,10 +21,14 @@ from .parameters import (
 )
 
 MODELS_DIR = pathlib.Path(__file__).resolve().parent
-"""Folder holding gantry.xml, scene.xml and table1.toml."""
+"""Folder holding gantry.xml, scene.xml, table1.toml and untuned.toml."""
 GANTRY_XML = MODELS_DIR / "gantry.xml"
 SCENE_XML = MODELS_DIR / "scene.xml"
 TABLE_I_TOML = MODELS_DIR / "table1.toml"
+UNTUNED_TOML = MODELS_DIR / "untuned.toml"
+UNTUNED = load_parameters(UNTUNED_TOML)
+"""A plausible gantry the campaign was never tuned for (untuned.toml): the calibration's
+machine and the test suite's other machine."""
 
 __all__ = [
     "GANTRY_XML",
@@ -32,6 +36,8 @@ __all__ = [
     "SCENE_XML",
     "TABLE_I",
     "TABLE_I_TOML",
+    "UNTUNED",
+    "UNTUNED_TOML",
     "GantryParameters",
     "ModalModel",
     "ParameterFileError",
