@@ -27,11 +27,12 @@ Two parts, each stated with where it comes from:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 from gantry_twin.models import GantryParameters
 
-from .fit import Z_95
+from .fit import quantile_95
 
 __all__ = ["EQ21_WEIGHTS", "METHOD_FACTOR", "RESOLUTION", "eq21_bounds", "eq21_errors"]
 
@@ -67,8 +68,8 @@ def eq21_bounds(values: Mapping[str, float], spread: Mapping[str, float],
     """Bias bound from the bar assumption of each eq. (21) parameter.
 
     Args:
-      values: identified m_b and m_h, kg. spread: their other bias bounds plus 1.96
-        standard errors, kg (the cross-term). tolerance: |J/(m L²/12) - 1| allowed
+      values: identified m_b and m_h, kg. spread: their other bias bounds plus the
+        95 % quantile's standard errors, kg (the cross-term). tolerance: |J/(m L²/12) - 1| allowed
         for J_b and J_h. rail_spacing, payload_length: L_b and L_h, m.
     """
     dj_b = tolerance[0] * (values["m_b"] + spread["m_b"]) * rail_spacing**2 / 12.0
@@ -92,6 +93,7 @@ def eq21_errors(truth: GantryParameters) -> dict[str, float]:
     return out
 
 
-def interval_spread(bias: float, std_error: float) -> float:
-    """Half-width of an interval with ``bias`` and ``std_error``."""
-    return bias + Z_95 * std_error
+def interval_spread(bias: float, std_error: float, dof: float = math.inf) -> float:
+    """Half-width of a 95 % interval with ``bias`` and ``std_error`` of ``dof`` degrees of
+    freedom."""
+    return bias + quantile_95(dof) * std_error

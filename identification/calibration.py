@@ -89,8 +89,8 @@ def campaign_case(params: GantryParameters, realism: str | Realism, seed: int | 
     """One identification campaign as a flat row (the study key's case).
 
     Columns ``{key}.{field}`` for every value of :func:`comparison` (Table I symbols and
-    the measured sums by their short names), fields identified, std_error, bias_bound,
-    lo, hi, true, z, covered; ``maps.*`` with the maps found when realism is on;
+    the measured sums by their short names), fields identified, std_error, dof,
+    bias_bound, lo, hi, true, z, covered; ``maps.*`` with the maps found when realism is on;
     ``seed``, ``realism``, ``wall_time_s``.
     """
     real = parse_realism(realism) if isinstance(realism, str) else realism
@@ -107,7 +107,7 @@ def campaign_case(params: GantryParameters, realism: str | Realism, seed: int | 
             key = labels.get(label, label)
             lo, hi = entry["interval_95"]
             row.update({f"{key}.identified": entry["identified"],
-                        f"{key}.std_error": entry["std_error"],
+                        f"{key}.std_error": entry["std_error"], f"{key}.dof": entry["dof"],
                         f"{key}.bias_bound": entry["bias_bound"], f"{key}.lo": lo,
                         f"{key}.hi": hi, f"{key}.true": entry["true"],
                         f"{key}.z": entry["z"], f"{key}.covered": entry["covered"],

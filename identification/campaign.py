@@ -97,8 +97,9 @@ def _run(bench: Bench, experiment: Experiment, ledger: Ledger, noise: bool
         sensitivity = sensitivities(
             lambda k: experiment.fit(bench, program, signals, k, Selection(None, first.memo))[1],
             known, values)
-    ledger.add(values, own, sensitivity)
-    estimates = {n: Estimate(values[n], ledger.std_error(n), experiment.name) for n in names}
+    ledger.add(values, own, sensitivity, (experiment.name, groups - 1.0) if noise else None)
+    estimates = {n: Estimate(values[n], ledger.std_error(n), experiment.name,
+                             dof=ledger.dof(n)) for n in names}
     result = ExperimentResult(experiment.name, recording, program, fits, estimates, groups)
     return result, _Found(values, replicates, sensitivity)
 
@@ -191,7 +192,7 @@ def _noise_ledger(bench: Bench, found: list[_Found], exact: list[_Found],
     jackknife, which then holds both.
     """
     ledger = Ledger()
-    for mine, twin in zip(found, exact, strict=True):
+    for experiment, mine, twin in zip(EXPERIMENTS, found, exact, strict=True):
         assert mine.replicates is not None and twin.replicates is not None
         own = jackknife_covariance(mine.replicates)
         if mine.replicates.shape == twin.replicates.shape:
@@ -199,7 +200,8 @@ def _noise_ledger(bench: Bench, found: list[_Found], exact: list[_Found],
             ratio = np.diag(less) / np.maximum(np.diag(own), 1e-300)
             if float(np.mean(ratio)) < 1.0:
                 own = less
-        ledger.add({n: v - bias[n] for n, v in mine.values.items()}, own, mine.sensitivity)
+        ledger.add({n: v - bias[n] for n, v in mine.values.items()}, own, mine.sensitivity,
+                   (experiment.name, mine.replicates.shape[0] - 1.0))
     _bar_inertias(ledger, bench)
     return ledger
 
@@ -221,7 +223,7 @@ def _estimates(ledger: Ledger, bench: Bench, sources: dict[str, str],
         for key in parts:
             parts[key]["method"] = (METHOD_FACTOR * abs(change[key])
                                     + RESOLUTION * abs(ledger.values[key]))
-    spread = {k: interval_spread(sum(parts[k].values()), ledger.std_error(k))
+    spread = {k: interval_spread(sum(parts[k].values()), ledger.std_error(k), ledger.dof(k))
               for k in ("m_b", "m_h")}
     for key, bound in eq21_bounds(ledger.values, spread, bench.bar_deviations(),
                                   bench.rail_spacing, bench.payload_length).items():
@@ -229,7 +231,7 @@ def _estimates(ledger: Ledger, bench: Bench, sources: dict[str, str],
     for key in SPLITS:  # any split of the sum between the two flexures fits F1, F2 alike
         parts[key]["split"] = abs(ledger.values[key])
     out = {k: Estimate(v, ledger.std_error(k), sources[k], sum(parts[k].values()), parts[k],
-                       0.0 if bias is None else bias[k])
+                       0.0 if bias is None else bias[k], ledger.dof(k))
            for k, v in ledger.values.items()}
     out["L_b"] = Estimate(bench.rail_spacing, 0.0, GEOMETRY)
     out["L_h"] = Estimate(bench.payload_length, 0.0, GEOMETRY)

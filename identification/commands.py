@@ -35,7 +35,7 @@ from gantry_twin.twin.app.progress import experiments_with_progress, with_progre
 
 from .campaign import EXPERIMENTS, Campaign, run_campaign
 from .comparison import comparison
-from .maps import significance_lines
+from .maps import MAP_SPEED_M_S, significance_lines
 from .session import campaign_bench, identify_machine_maps
 
 __all__ = ["COMMANDS", "cmd_demo", "cmd_identify", "cmd_report", "cmd_validate",
@@ -100,17 +100,20 @@ def cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
+_TRAVERSE = f"{MAP_SPEED_M_S * 1e3:g} mm/s"
+
+
 def _identify_maps(args: argparse.Namespace, params: GantryParameters,
                    machine: dict[str, Any]) -> tuple[Compensation, dict[str, Any]]:
     """The detent and friction traverses (loops tuned from the nameplate values), first:
     the campaign's estimators then take the maps into account."""
-    print("detent and friction maps (traverses at 40 mm/s forth and back), friction dynamics "
-          "(moves at 0.25-16 mm/s):", flush=True)
+    print(f"detent and friction maps (traverses at {_TRAVERSE} forth and back), friction "
+          "dynamics (moves at 0.25-16 mm/s):", flush=True)
     compensation, document = identify_machine_maps(params, **machine)
     tables.print_maps(document)
     if args.save_compensation is not None:
         write_output(args.save_compensation, lambda path: save_compensation(
-            compensation, path, "identified by gantry-twin identify: traverses at 40 mm/s, "
+            compensation, path, f"identified by gantry-twin identify: traverses at {_TRAVERSE}, "
             "moves at 0.25-16 mm/s, the drives' settings\n" + significance_lines(document)))
         print(f"wrote {args.save_compensation}")
     print()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from gantry_twin.models import GantryParameters
@@ -27,11 +28,13 @@ def true_values(p: GantryParameters) -> dict[str, float]:
 
 
 def estimate_row(estimate: Estimate) -> dict[str, Any]:
-    """``{"identified", "std_error", "bias_bound", "interval_95": [lo, hi], "source",
+    """``{"identified", "std_error", "dof", "bias_bound", "interval_95": [lo, hi], "source",
     "bias_from", "bias_correction"}``: what the campaign says of one value (the method's
-    bias measured on the exact twin, already taken off ``identified``)."""
+    bias measured on the exact twin, already taken off ``identified``; ``dof`` the standard
+    error's degrees of freedom, None when exact)."""
     lo, hi = estimate.interval_95
     return {"identified": estimate.value, "std_error": estimate.std_error,
+            "dof": None if math.isinf(estimate.dof) else estimate.dof,
             "bias_bound": estimate.bias_bound, "interval_95": [lo, hi],
             "source": estimate.source, "bias_from": dict(estimate.bias_from),
             "bias_correction": estimate.correction}
@@ -71,7 +74,7 @@ def comparison(campaign: Campaign, truth: GantryParameters) -> dict[str, Any]:
         if key in ("J_b", "J_h"):
             other = sum(v for part, v in estimate.bias_from.items() if part != "eq21")
             entry["eq21_allowance"] = abs(eq21[key]) + interval_spread(
-                other, estimate.std_error) / abs(truth_values[key])
+                other, estimate.std_error, estimate.dof) / abs(truth_values[key])
         parameters[key] = entry
     measured = {SUM_LABELS[key]: _row(truth_values[key], campaign.estimates[key])
                 for key in SUM_LABELS}

@@ -9,10 +9,11 @@ drive ratings.
 
 Windows are chosen by rule, from the set-point: steady-state fits use the
 cruise or hold phases less a settling time of 8 / ω_i (ω_i the loops'
-integrator corner); dynamic fits use the accelerating phases and the exact
-zero-order-hold pairing of force and mean acceleration (``signals``); every
-fit drops samples where an axis involved is commanded slower than the sliding
-band (friction there is not c_c sign(v)).
+integrator corner), each window's rows weighted by a taper (``windows.taper``);
+dynamic fits use the accelerating phases and the exact zero-order-hold pairing
+of force and mean acceleration (``signals``); every fit drops samples where an
+axis involved is commanded slower than the sliding band (friction there is not
+c_c sign(v)).
 
 An experiment's fit is a function of its recording and of the values earlier
 experiments found (``Known``); the campaign re-runs it with one window left out
@@ -37,7 +38,7 @@ from .bench import Bench
 from .fit import Estimate, Fit, least_squares
 from .program import Program
 from .signals import STANDSTILL_M_S, Signals
-from .windows import oscillation_columns, phases, ringing_frequency
+from .windows import oscillation_columns, phases, ringing_frequency, taper
 from .windows import rows as _rows
 
 __all__ = ["EXPERIMENTS", "Bench", "Experiment", "ExperimentResult", "Known", "Selection"]
@@ -142,7 +143,7 @@ def _y_velocities(bench: Bench, program: Program, signals: Signals, known: Known
     v = signals.velocity[rows, 2]
     ripple = _ripple(bench, signals, 2)[rows]
     fit = least_squares({"c_cy": ripple * coulomb_sign(v), "c_y": ripple * v},
-                        signals.force[rows, 2], plot="c_y")
+                        signals.force[rows, 2], plot="c_y", weights=taper(rows))
     return {"Fy": fit}, {"c_cy": fit["c_cy"], "c_y": fit["c_y"]}
 
 
@@ -158,10 +159,12 @@ def _x_velocities(bench: Bench, program: Program, signals: Signals, known: Known
         ripple = _ripple(bench, signals, axis)[rows]
         columns = {coulomb: ripple * coulomb_sign(v), viscous: ripple * v}
         if axis not in sel.memo:
-            first = least_squares(columns, signals.force[rows, axis], plot=viscous)
+            first = least_squares(columns, signals.force[rows, axis], plot=viscous,
+                                  weights=taper(rows))
             sel.memo[axis] = ringing_frequency(signals.time[rows], first.target - first.prediction)
         ringing = oscillation_columns(signals.time[rows], sel.memo[axis])
-        fit = least_squares({**columns, **ringing}, signals.force[rows, axis], plot=viscous)
+        fit = least_squares({**columns, **ringing}, signals.force[rows, axis], plot=viscous,
+                            weights=taper(rows))
         fits[f"F{axis + 1}"] = fit
         values[coulomb], values[viscous] = fit[coulomb], fit[viscous]
     return fits, values
@@ -180,7 +183,7 @@ def _yaw_angles(bench: Bench, program: Program, signals: Signals, known: Known,
     for p in phases(program, ["hold"], (0, 1)):
         side[signals.window(p.start, p.end, bench.settle)] = p.tag
     fit = least_squares({"k_b": signals.theta[rows], "offset": np.ones(len(rows)),
-                         "side": side[rows]}, signals.torque[rows])
+                         "side": side[rows]}, signals.torque[rows], weights=taper(rows))
     return {"torque": fit}, {"k_b": fit["k_b"]}
 
 
@@ -197,7 +200,7 @@ def _yaw_rates(bench: Bench, program: Program, signals: Signals, known: Known,
     # symmetric in Θ as in Θ̇, keep the spring apart from the damping.
     fit = least_squares({"c_b": signals.omega[rows], "offset": np.ones(len(rows)),
                          "coulomb": coulomb_sign(signals.set_velocity[rows, 0]),
-                         "spring": signals.theta[rows]}, target)
+                         "spring": signals.theta[rows]}, target, weights=taper(rows))
     spring = fit["spring"] * signals.theta[rows]  # drawn against Θ̇ alone, as the paper does
     fit = dataclasses.replace(fit, target=fit.target - spring, prediction=fit.prediction - spring)
     return {"torque": fit}, {"c_b": fit["c_b"]}

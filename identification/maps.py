@@ -42,8 +42,16 @@ from .spectral import LEVEL, harmonic_p_value, strongest_peak
 
 __all__ = ["MAP_SPEED_M_S", "MapFits", "identify_maps"]
 
-MAP_SPEED_M_S = 0.04
-"""Traverse speed, m/s: a 24 mm pitch then passes at 1.7 Hz, far below the loops' 40 Hz."""
+MAP_SPEED_M_S = 0.0405
+"""Traverse speed, m/s: a 24 mm pitch then passes at 1.7 Hz, far below the loops' 40 Hz.
+
+Not 0.04: at the 10 kHz control rate that is 40 encoder counts (0.1 µm) a tick, so the
+reading's quantisation error barely changes from tick to tick and drifts with the loops'
+nanometre tracking error into a slow pattern locked to position, which the loops answer
+with a force the traverse reads as a map (an X1 ripple of 0.004 % at 6 mm, p = 4·10⁻⁵,
+on one seed of 16 under encoder noise alone; gone with the quantisation removed).
+At 40.5 counts a tick the error alternates from tick to tick, and each 0.1 mm cell's
+mean (about 25 ticks) averages it out."""
 _GRID_M = 1e-4
 _RAMP_S = 0.3
 _MIN_PERIODS = 2.0
@@ -118,10 +126,29 @@ def _passes(position: np.ndarray, force: np.ndarray, velocity: np.ndarray, strok
     out = []
     for sense in (1.0, -1.0):
         cruise = sense * velocity > 0.9 * MAP_SPEED_M_S
-        q, f = position[cruise], force[cruise]
-        order = np.argsort(q)
-        out.append(np.interp(grid, q[order], f[order]))
+        out.append(cell_means(grid, _GRID_M, position[cruise], force[cruise]))
     return grid, out[0], out[1]
+
+
+def cell_means(grid: np.ndarray, cell: float, q: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The mean of the samples ``f`` whose positions ``q`` fall in each cell of width
+    ``cell`` (m) centred on ``grid``; a cell no sample reaches is interpolated.
+
+    At the traverse speed about 25 control ticks cross each cell: their mean keeps all
+    of them, where interpolating at the cell centre keeps the two nearest and their
+    noise (a detent amplitude 1.5 % off on one seed of ``--realism paper``, 0.01 % with
+    the means).
+    """
+    index = np.floor((q - grid[0]) / cell + 0.5).astype(int)
+    inside = (index >= 0) & (index < len(grid))
+    counts = np.bincount(index[inside], minlength=len(grid))
+    sums = np.bincount(index[inside], weights=f[inside], minlength=len(grid))
+    reached = counts > 0
+    if reached.sum() < 2:
+        raise ValueError("a map traverse reached fewer than two cells of its grid")
+    means = np.zeros(len(grid))
+    means[reached] = sums[reached] / counts[reached]
+    return np.interp(grid, grid[reached], means[reached])
 
 
 def _fit_detent(grid: np.ndarray, detent: np.ndarray) -> tuple[DetentMap | None, dict[str, Any]]:

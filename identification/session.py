@@ -43,9 +43,9 @@ class Identification:
 
 def identify_machine_maps(params: GantryParameters, realism: Realism = EXACT,
                      seed: int | None = None) -> tuple[Compensation, dict[str, Any]]:
-    """The detent and friction traverses (40 mm/s forth and back) and the friction
-    dynamics (moves at 0.25-16 mm/s) on the twin of ``params``, loops tuned from the
-    nameplate values: the maps and their JSON document."""
+    """The detent and friction traverses (``maps.MAP_SPEED_M_S`` forth and back) and the
+    friction dynamics (moves at 0.25-16 mm/s) on the twin of ``params``, loops tuned from
+    the nameplate values: the maps and their JSON document."""
     twin = GantryTwin(params, realism=realism, seed=seed)
     return identify_compensation(Bench(twin, params.L_b, params.L_h, drive=realism.drive))
 

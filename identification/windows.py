@@ -2,6 +2,7 @@
 
 - :func:`rows`: the intervals of a program's phases, cut by rule (settling,
   standstill, whole detent pitches);
+- :func:`taper`: the weights of the steady-state fits, zero at each window's edges;
 - :func:`without_detent`: the commanded forces plus the mapped detent force,
   so that no window needs to average the detent out.
 """
@@ -21,7 +22,7 @@ from gantry_twin.twin import Recording
 from .program import Phase, Program
 from .signals import STANDSTILL_M_S, Signals
 
-__all__ = ["oscillation_columns", "phases", "ringing_frequency", "rows",
+__all__ = ["oscillation_columns", "phases", "ringing_frequency", "rows", "taper",
            "whole_pitches", "without_detent"]
 
 
@@ -55,6 +56,27 @@ def rows(signals: Signals, program: Program, kinds: Iterable[str], axes: tuple[i
     if len(index) < 50:
         raise ValueError("an identification window kept fewer than 50 samples")
     return index
+
+
+def taper(index: np.ndarray) -> np.ndarray:
+    """Hann weights sin²(π (k + 1)/(n + 1)) over each run of consecutive samples of
+    ``index`` (a window of n samples), for the steady-state fits.
+
+    A loop's D term acts on the change of the reading error, so over a window its
+    force sums to k_d times the error's change between the window's first and last
+    samples: two readings' noise, about 1 mN per window at the campaign's settings,
+    which a uniformly weighted mean keeps whole. Weights that vanish at both edges
+    spread it over the window instead (the spread of c_cy and c_y over 48 seeds of
+    ``--realism encoder``: three times smaller).
+    """
+    if len(index) == 0:
+        return np.zeros(0)
+    breaks = np.flatnonzero(np.diff(index) != 1) + 1
+    parts = []
+    for run in np.split(np.arange(len(index)), breaks):
+        k = np.arange(1, len(run) + 1)
+        parts.append(np.sin(np.pi * k / (len(run) + 1)) ** 2)
+    return np.concatenate(parts)
 
 
 def whole_pitches(signals: Signals, window: np.ndarray, axis: int, pitch: float

@@ -291,7 +291,9 @@ def print_identification(result: dict[str, Any]) -> None:
     print_table(rows(result["measured"]), header=("quantity", *_HEADER))
     p = result["parameters"]
     notes = [
-        "95 % interval = identified ± (bias bound + 1.96 std error). std error: noise, from a "
+        "95 % interval = identified ± (bias bound + t std error), t Student's 95 % quantile at "
+        "the std error's degrees of freedom (the JSON's dof: an experiment's windows less one, "
+        "Welch-Satterthwaite's where carried from several). std error: noise, from a "
         "jackknife over each experiment's windows less an exact twin's (what the windows' spread "
         "owes to the method), carried through the later fits and eq. (21) with the covariances. "
         "identified: the method's bias, measured on an exact twin of the first pass's values, "
