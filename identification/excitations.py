@@ -112,8 +112,11 @@ def yaw_accelerations(bench: Bench) -> Program:
     start = bench.yaw_delta(0.0, -amplitude)
     program = _program(bench, start[0], start[1])
     # Carriage accelerations a quarter of those of a translation: J α stays within
-    # the spring torque K Θ, which the fit removes with the known k_b.
-    _triangles(program, "yaw", [0.25 * a for a in bench.cycle_accelerations(travel)], travel)
+    # the spring torque K Θ, which the fit removes with the known k_b. Each level runs
+    # twice: 24 windows instead of 12 give the jackknife 23 degrees of freedom (t 2.07,
+    # not 2.20) for J_Θ, which m_b, m_1, m_2 and J_b inherit, for 1.8 s more.
+    accels = [0.25 * a for a in bench.cycle_accelerations(travel)]
+    _triangles(program, "yaw", accels * 2, travel)
     return program
 
 

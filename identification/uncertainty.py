@@ -23,7 +23,7 @@ Cov(θ) = C_jackknife + S Cov(κ) Sᵀ and Cov(θ, ·) = S Cov(κ, ·). Derived
 parameters (eq. 21, the split sums) use the gradient with the whole covariance.
 
 Why Student's t. A jackknife over G windows estimates its variance from G - 1
-contrasts (10 to 14 windows here): the estimate is itself uncertain, and a
+contrasts (10 to 24 windows here): the estimate is itself uncertain, and a
 value over its standard error follows Student's t with G - 1 degrees of
 freedom, not the normal law (±1.96 standard errors hold 92 % of it at G = 10).
 The ledger keeps each experiment's share of every variance, so a value carried
