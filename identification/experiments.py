@@ -28,7 +28,6 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
-import scipy.signal
 
 from gantry_twin.models.laws import coulomb_friction, coulomb_sign
 from gantry_twin.twin import Recording
@@ -253,17 +252,13 @@ def _y_accelerations(bench: Bench, program: Program, signals: Signals, known: Kn
                             (signals.force[:, 2] - _friction(signals, known, 2, bench))[rows],
                             instruments=instrument)
     m_h = payload["m_h"]
-    # The loops hold the yaw against the reaction torque: J Θ̈ is small and slow, while noisy
-    # encoders' Θ̈ (the bench then averages intervals) is mostly noise: a 50 Hz zero-phase
-    # low-pass keeps the first (d +3.9 % to 0.0 % on one machine). Exact encoders: as read.
+    # The loops hold the yaw against the reaction torque: J Θ̈ is small, and under noisy
+    # encoders Θ̈ is mostly noise. It stays as read: a low-pass over the whole record
+    # spreads each window's noise into its neighbours, so the window jackknife no longer
+    # sees it and SE(d) came out too small (85 % coverage against 97.5 % as read, over 40
+    # seeds of this experiment alone; docs/identification.md).
     inertia = known["J_theta"] + m_h * signals.position[:, 2] ** 2
     alpha = signals.alpha
-    if bench.interval > 1:
-        if "alpha" not in sel.memo:
-            interval_hz = 1.0 / float(signals.time[1] - signals.time[0])
-            sel.memo["alpha"] = scipy.signal.sosfiltfilt(
-                scipy.signal.butter(4, 50.0, fs=interval_hz, output="sos"), alpha)
-        alpha = sel.memo["alpha"]
     torque = _yaw_residual(signals, known, bench) - inertia * alpha
     reaction = least_squares({"m_h d": y_accel, "offset": ones}, torque[rows],
                              instruments={"m_h d": instrument["m_h"]})
