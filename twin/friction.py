@@ -33,6 +33,14 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from .native_mujoco import (
+    field_offset,
+    kernels,
+    mujoco_function,
+    native_compiles,
+    python_hook_installed,
+)
+
 __all__ = ["FRICTION_MODES", "JOINTS", "STICK_EQUALITIES", "IdealCoulomb"]
 
 JOINTS = ("x1", "x2", "y")
@@ -99,6 +107,9 @@ class IdealCoulomb:
         self._rows: list[tuple[int, int]] = []
         self._checks: list[tuple[int, int, float]] = []
         self._sliding: list[tuple[int, int, int]] = []
+        self._sliding_array = np.zeros((0, 2))
+        self._checks_array = np.zeros((0, 2))
+        self._compiled: tuple[Callable[..., int], np.ndarray, np.ndarray] | bool | None = None
 
     def set_coulomb(self, coulomb: list[float]) -> None:
         """New nominal Coulomb forces, N; an axis with c_c = 0 slides freely, never sticking.
@@ -166,6 +177,50 @@ class IdealCoulomb:
             elif not self._released():
                 return
         self._events(float(saved[0]))
+
+    def steps(self, nstep: int) -> None:
+        """``nstep`` calls of :meth:`step`, the hot path compiled where it can be.
+
+        Compiled (``twin.native_kernels``) when numba compiles, the Coulomb forces are
+        constant along the stroke and no Python control callback is installed (a raw
+        ``mj_step`` cannot carry a Python exception); the events themselves are resolved
+        here in Python either way, so the result is the same to the last bit.
+        """
+        native = self._native() if self._factor is None and len(self._free) < 3 else None
+        if native is None or python_hook_installed():
+            for _ in range(nstep):
+                self.step()
+            return
+        kernel, functions, pointers = native
+        saved = self._saved
+        while nstep > 0:
+            done = kernel(functions, pointers, nstep, self._sliding_array, self._checks_array)
+            nstep -= done
+            if nstep:  # step ``done`` holds an event
+                self._events(float(saved[0]))
+                nstep -= 1
+
+    @property
+    def compiled(self) -> bool:
+        """True when :meth:`steps` runs its hot path compiled (see there)."""
+        return self._factor is None and self._native() is not None
+
+    def _native(self) -> tuple[Callable[..., int], np.ndarray, np.ndarray] | None:
+        if self._compiled is None:
+            self._compiled = False
+            module, offset = kernels(), field_offset("efc_force")
+            if module is not None and offset is not None:
+                data = self._data
+                functions = np.array([mujoco_function("mj_getState"),
+                                      mujoco_function("mj_step")], dtype=np.intp)
+                pointers = np.array([self._model._address, data._address,
+                                     self._saved.ctypes.data, _STATE, self._qvel.ctypes.data,
+                                     data._address + offset], dtype=np.intp)
+                kernel = module.coulomb_steps
+                if native_compiles(lambda: kernel(functions, pointers, 0, self._sliding_array,
+                                                  self._checks_array)):  # steps nothing
+                    self._compiled = (kernel, functions, pointers)
+        return self._compiled or None
 
     def _events(self, start: float) -> None:
         """Resolves the events of the step just taken from ``start`` (saved, s)."""
@@ -293,6 +348,10 @@ class IdealCoulomb:
         # What step() tests every physics step, rebuilt only when the state changes.
         self._checks = [(i, row, self.coulomb[i]) for i, row in self._rows]
         self._sliding = [(i, self._dofs[i], s) for i, s in enumerate(self.sign) if s]
+        self._sliding_array = np.array([(dof, s) for _, dof, s in self._sliding],
+                                       dtype=float).reshape(-1, 2)
+        self._checks_array = np.array([(row, limit) for _, row, limit in self._checks],
+                                      dtype=float).reshape(-1, 2)
 
 
 def _advance(model: mujoco.MjModel, data: mujoco.MjData, span: float, dt: float) -> None:

@@ -105,6 +105,9 @@ class GantryTwin:
         if self.friction is None:
             mujoco.mj_step(self.model, self.data, nstep=nstep)
             return
+        if isinstance(self.friction, IdealCoulomb):
+            self.friction.steps(nstep)
+            return
         step = self.friction.step
         for _ in range(nstep):
             step()

@@ -1,0 +1,93 @@
+"""Compiled kernels that call MuJoCo's C functions (imported through
+``native_mujoco.kernels``, which says so when numba cannot compile them).
+
+Everything is at module level, so numba caches it on disk: pointers and C
+addresses come in as integers at every call, never as constants.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+__all__ = ["coulomb_steps"]
+
+_BYTES = ir.IntType(8).as_pointer()
+_DOUBLES = ir.DoubleType().as_pointer()
+
+
+@intrinsic
+def _doubles(typingctx, address):  # type: ignore[no-untyped-def]
+    """The float64 pointer at integer ``address``."""
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.inttoptr(args[0], _DOUBLES)
+    return types.CPointer(types.float64)(types.intp), codegen
+
+
+@intrinsic
+def _load_address(typingctx, address):  # type: ignore[no-untyped-def]
+    """The pointer stored at ``address`` (a field of mjData), as an integer."""
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.load(builder.inttoptr(args[0], ir.IntType(64).as_pointer()))
+    return types.intp(types.intp), codegen
+
+
+@intrinsic
+def _call_model_data(typingctx, function, model, data):  # type: ignore[no-untyped-def]
+    """``function(m, d)``: mj_step and the like."""
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        kind = ir.FunctionType(ir.VoidType(), [_BYTES, _BYTES])
+        builder.call(builder.inttoptr(args[0], kind.as_pointer()),
+                     [builder.inttoptr(args[1], _BYTES), builder.inttoptr(args[2], _BYTES)])
+        return context.get_dummy_value()
+    return types.void(types.intp, types.intp, types.intp), codegen
+
+
+@intrinsic
+def _call_get_state(typingctx, function, model, data, state, spec):  # type: ignore[no-untyped-def]
+    """``mj_getState(m, d, state, spec)``."""
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        kind = ir.FunctionType(ir.VoidType(), [_BYTES, _BYTES, _DOUBLES, ir.IntType(32)])
+        builder.call(builder.inttoptr(args[0], kind.as_pointer()),
+                     [builder.inttoptr(args[1], _BYTES), builder.inttoptr(args[2], _BYTES),
+                      builder.inttoptr(args[3], _DOUBLES), builder.trunc(args[4], ir.IntType(32))])
+        return context.get_dummy_value()
+    return types.void(types.intp, types.intp, types.intp, types.intp, types.int64), codegen
+
+
+@numba.njit(cache=True)
+def coulomb_steps(functions: np.ndarray, pointers: np.ndarray, steps: int,
+                  sliding: np.ndarray, checks: np.ndarray) -> int:  # pragma: no cover (compiled)
+    """Up to ``steps`` physics steps of the exact Coulomb law's hot path, in C.
+
+    Each step saves the state, steps, and tests what ``IdealCoulomb.step`` tests:
+    a sliding joint whose velocity changed sign, a stuck joint held beyond c_c.
+    Returns the index of the first step that holds such an event (the state is the
+    step's end, the saved state its start, for the Python law to resolve), or ``steps``.
+
+    Args:
+      functions: C addresses of mj_getState and mj_step.
+      pointers: mjModel, mjData, the saved-state buffer, the state spec, qvel, and the
+        address of mjData's efc_force field.
+      sliding: (dof, sign) of each sliding joint. checks: (efc row, c_c) of each stuck one.
+    """
+    get_state, step = functions[0], functions[1]
+    model, data, saved, spec, qvel, efc_field = (pointers[0], pointers[1], pointers[2],
+                                                 pointers[3], pointers[4], pointers[5])
+    velocity = _doubles(qvel)
+    for i in range(steps):
+        _call_get_state(get_state, model, data, saved, spec)
+        _call_model_data(step, model, data)
+        for j in range(sliding.shape[0]):
+            if velocity[np.intp(sliding[j, 0])] * sliding[j, 1] < 0.0:
+                return i
+        if checks.shape[0]:
+            force = _doubles(_load_address(efc_field))
+            for j in range(checks.shape[0]):
+                limit = checks[j, 1]
+                if not -limit <= force[np.intp(checks[j, 0])] <= limit:
+                    return i
+    return steps
