@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Protocol
+from collections.abc import Callable, Sequence
+from typing import NamedTuple, Protocol
+
+import numpy as np
 
 from .pid import PID, PIDGains
 
-__all__ = ["AXES", "DEFAULT_CONTROL_RATE_HZ", "Controller", "FeedbackLoops"]
+__all__ = ["AXES", "DEFAULT_CONTROL_RATE_HZ", "Controller", "FeedbackLoops", "NativeLaw"]
 
 AXES = ("X1", "X2", "Y")
 """The encoder and motor axes, in the order of ``meas``, ``ref`` and the forces."""
@@ -41,6 +43,17 @@ class Controller(Protocol):
         ...
 
 
+class NativeLaw(NamedTuple):
+    """A built-in controller as the native loop runs it (``controllers.flat``): its flat
+    law and the arrays it works on, shared with the controller (the compiled loop moves
+    the controller's own integrators)."""
+
+    law: Callable[..., tuple[float, float, float]]
+    coefficients: np.ndarray
+    gains: np.ndarray
+    state: np.ndarray
+
+
 class FeedbackLoops:
     """The named PID loops of a controller: their gains and their reset.
 
@@ -55,6 +68,19 @@ class FeedbackLoops:
         self.loops = loops
         self.design = design
         self._pids = pids
+
+    flat: Callable[..., tuple[float, float, float]] | None = None
+    """The flat law (``controllers.flat.LAWS``, a static method) this class's ``update``
+    evaluates on ``self._law`` and ``self._bank``; None: none."""
+
+    def native(self) -> NativeLaw | None:
+        """What the native loop runs in place of ``update``; None when the class that
+        defines ``update`` (a subclass's own, say) names no flat law."""
+        owner = next(cls for cls in type(self).__mro__ if "update" in cls.__dict__)
+        law = vars(owner).get("flat")
+        if law is None:
+            return None
+        return NativeLaw(law.__func__, self._law, *self._bank)  # type: ignore[attr-defined]
 
     @property
     def gains(self) -> tuple[PIDGains, ...]:

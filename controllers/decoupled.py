@@ -12,13 +12,54 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from gantry_twin.models import GantryParameters
+from gantry_twin.models.compiled import compiled
 
 from .base import FeedbackLoops
-from .kit import DEFAULT_BANDWIDTH, Bandwidth, ModelFeedforward, clamp, common_yaw_errors
-from .pid import PID
+from .kit import (
+    DEFAULT_BANDWIDTH,
+    MODEL_FIELDS,
+    Bandwidth,
+    ModelFeedforward,
+    as_row,
+    clamp,
+    common_yaw_errors,
+    model_modal_forces,
+    model_motors,
+)
+from .pid import PID, pid_bank, pid_propose
 
-__all__ = ["Decoupled"]
+__all__ = ["Decoupled", "decoupled_law"]
+
+_INV_LENGTH = 4 + MODEL_FIELDS.index("inv_L_b")
+"""Where 1/L_b sits in :func:`decoupled_law`'s coefficients."""
+
+
+@compiled
+def decoupled_law(c: np.ndarray, gains: np.ndarray, state: np.ndarray, ref: np.ndarray,
+                  meas: np.ndarray) -> tuple[float, float, float]:
+    """(F1, F2, Fy) of :class:`Decoupled`, N: ``c`` is J(0) the yaw gains are designed at
+    (kg m²), the force limits F1, F2, Fy (N), then the model's coefficients; ``gains``,
+    ``state`` the η1, η2, Y loops' banks."""
+    model = c[4:]
+    ff1, ff2, phi, inertia = model_modal_forces(model, ref)
+    # (X1, X2) -> (X, Θ) -> (η1, η2), eq. (39); one φ12 for reference and measurement.
+    e_x, e_theta, r_x, r_theta = common_yaw_errors(ref, meas, c[_INV_LENGTH])
+    f_eta1 = ff1 + pid_propose(gains, state, 0, e_x - phi * e_theta, r_x - phi * r_theta)
+    f_eta2 = ff2 + inertia / c[0] * pid_propose(gains, state, 1, e_theta, r_theta)
+    f1, f2, fy = model_motors(model, f_eta1, f_eta2, phi, ref)
+    y_error = ref[2] - meas[2]
+    fy += pid_propose(gains, state, 2, y_error, ref[5] - meas[5])
+    # Clamps to the motor ranges; integrators hold while their output saturates.
+    l1, l2, ly = c[1], c[2], c[3]
+    if -l1 <= f1 <= l1 and -l2 <= f2 <= l2:
+        state[0, 0] = state[0, 1]
+        state[1, 0] = state[1, 1]
+    if -ly <= fy <= ly or (fy > ly and y_error < 0.0) or (fy < -ly and y_error > 0.0):
+        state[2, 0] = state[2, 1]
+    return clamp(f1, l1), clamp(f2, l2), clamp(fy, ly)
 
 
 class Decoupled(FeedbackLoops):
@@ -36,6 +77,7 @@ class Decoupled(FeedbackLoops):
     """
 
     name = "decoupled"
+    flat = staticmethod(decoupled_law)
 
     def __init__(self, params: GantryParameters, dt: float, force_limits: Sequence[float],
                  bandwidth: Bandwidth = DEFAULT_BANDWIDTH, anticipation: float = 1.0,
@@ -48,9 +90,10 @@ class Decoupled(FeedbackLoops):
         # eta2's gains are designed at Y = 0 and scaled by J(Y) / J(0) every tick.
         loops = tuple((name, bandwidth.channel(channel).gains(inertia, feedback))
                       for name, channel, inertia in inertias)
-        super().__init__(loops, tuple(PID(g, dt) for _, g in loops), bandwidth.describe())
-        self._limits = tuple(force_limits)
-        self._inv_length = 1.0 / params.L_b
+        self._bank = pid_bank(tuple(g for _, g in loops), dt)
+        super().__init__(loops, tuple(PID(g, dt, bank=self._bank, index=i)
+                                      for i, (_, g) in enumerate(loops)), bandwidth.describe())
+        self._law = np.array((self._inertia_design, *force_limits, *self._model.coefficients))
 
     def phi12(self, y: float) -> float:
         """Modal coupling φ12 at payload position ``y`` (m), m."""
@@ -62,24 +105,4 @@ class Decoupled(FeedbackLoops):
 
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         """Forces (F1, F2, Fy) in N (see ``controllers.base.Controller``)."""
-        ff1, ff2, phi, inertia = self._model.modal_forces(ref)
-        # (X1, X2) -> (X, Θ) -> (η1, η2), eq. (39); one φ12 for reference and measurement.
-        e_x, e_theta, r_x, r_theta = common_yaw_errors(ref, meas, self._inv_length)
-        pid1, pid2, pidy = self._pids
-        f_eta1 = ff1 + pid1.propose(e_x - phi * e_theta, r_x - phi * r_theta)
-        f_eta2 = ff2 + inertia / self._inertia_design * pid2.propose(e_theta, r_theta)
-        f1, f2, fy = self._model.motors(f_eta1, f_eta2, phi, ref)
-        fy += pidy.propose(ref[2] - meas[2], ref[5] - meas[5])
-        return self._saturate(f1, f2, fy, ref[2] - meas[2])
-
-    def _saturate(self, f1: float, f2: float, fy: float, y_error: float
-                  ) -> tuple[float, float, float]:
-        """Clamps to the motor ranges; integrators hold while their output saturates."""
-        l1, l2, ly = self._limits
-        pid1, pid2, pidy = self._pids
-        if -l1 <= f1 <= l1 and -l2 <= f2 <= l2:
-            pid1.commit()
-            pid2.commit()
-        if -ly <= fy <= ly or (fy > ly and y_error < 0.0) or (fy < -ly and y_error > 0.0):
-            pidy.commit()
-        return clamp(f1, l1), clamp(f2, l2), clamp(fy, ly)
+        return decoupled_law(self._law, *self._bank, as_row(ref), as_row(meas))

@@ -14,7 +14,9 @@
 
 Every feedforward works on hold-interval means: the set-point velocity
 v + a T/2 and the mean acceleration over [t_k, t_k+1) (``Reference.rows``), so
-a zero-order-hold force is exact for the rigid body. Pure Python floats.
+a zero-order-hold force is exact for the rigid body. The per-tick arithmetic is
+compiled (``models.compiled``) on coefficient arrays, so the native control
+callback evaluates the same functions (``controllers.flat``).
 """
 
 from __future__ import annotations
@@ -24,7 +26,12 @@ import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
+import numpy as np
+
 from gantry_twin.models import GantryParameters, ModalModel
+from gantry_twin.models.analytic import modal_inertia, modal_phi12
+from gantry_twin.models.compiled import compiled
+from gantry_twin.models.laws import coulomb_force
 from gantry_twin.models.laws import coulomb_friction as coulomb  # the controllers' name for it
 from gantry_twin.models.validation import check_fields
 
@@ -38,12 +45,17 @@ __all__ = [
     "Meas",
     "ModelFeedforward",
     "Ref",
+    "as_row",
+    "axis_feedforward",
     "axis_masses",
     "clamp",
     "commit_within",
     "common_yaw",
     "common_yaw_errors",
     "coulomb",
+    "model_feedforward",
+    "model_modal_forces",
+    "model_motors",
     "motor_forces",
 ]
 
@@ -137,6 +149,12 @@ class Meas(NamedTuple):
     vy: float
 
 
+def as_row(values: Sequence[float]) -> np.ndarray:
+    """A set-point or encoder row as the float64 array the compiled laws take."""
+    return np.asarray(values, dtype=np.float64)
+
+
+@compiled
 def common_yaw(a1: float, a2: float, inv_length: float) -> tuple[float, float]:
     """(X1, X2) -> (X, Θ): the common mode (a1 + a2)/2 and the yaw (a1 - a2)/L_b.
 
@@ -145,6 +163,7 @@ def common_yaw(a1: float, a2: float, inv_length: float) -> tuple[float, float]:
     return 0.5 * (a1 + a2), (a1 - a2) * inv_length
 
 
+@compiled
 def common_yaw_errors(ref: Sequence[float], meas: Sequence[float], inv_length: float
                       ) -> tuple[float, float, float, float]:
     """Set-point minus encoder in (X, Θ): e_X, e_Θ and their rates, m, rad, m/s, rad/s."""
@@ -153,6 +172,7 @@ def common_yaw_errors(ref: Sequence[float], meas: Sequence[float], inv_length: f
     return 0.5 * (e1 + e2), (e1 - e2) * inv_length, 0.5 * (r1 + r2), (r1 - r2) * inv_length
 
 
+@compiled
 def motor_forces(f_x: float, f_theta: float, inv_length: float) -> tuple[float, float]:
     """(F_X, F_Θ) -> (F1, F2) = (F_X/2 + F_Θ/L_b, F_X/2 - F_Θ/L_b), eq. (43)'s P⁻¹."""
     return 0.5 * f_x + f_theta * inv_length, 0.5 * f_x - f_theta * inv_length
@@ -168,6 +188,7 @@ def axis_masses(p: GantryParameters) -> tuple[float, float, float]:
     return p.m_1 + shared, p.m_2 + shared, p.m_h
 
 
+@compiled
 def clamp(force: float, limit: float) -> float:
     """``force`` clamped to +-``limit``."""
     return min(max(force, -limit), limit)
@@ -185,6 +206,20 @@ def commit_within(pids: Sequence[PID], forces: Sequence[float], limits: Sequence
             pid.commit()
 
 
+AXIS_FIELDS = ("m_1", "m_2", "m_y", "c_g1", "c_g2", "c_y", "c_c1", "c_c2", "c_cy", "half_dt")
+"""Coefficients of :func:`axis_feedforward`: the masses each motor moves (kg), viscous
+(N s/m) and Coulomb (N) friction of X1, X2, Y, and half the control period (s)."""
+_AXIS_HALF_DT = AXIS_FIELDS.index("half_dt")
+
+
+@compiled
+def axis_feedforward(c: np.ndarray, i: int, velocity: float, acceleration: float) -> float:
+    """m_i a + c_g,i v + c_c,i sign(v) of axis ``i`` (0, 1, 2: X1, X2, Y) at the hold
+    interval's mean velocity, N; ``c`` in ``AXIS_FIELDS`` order."""
+    mean = velocity + acceleration * c[_AXIS_HALF_DT]
+    return c[i] * acceleration + c[3 + i] * mean + coulomb_force(c[6 + i], mean)
+
+
 class AxisFeedforward:
     """Per-axis rigid-body and friction feedforward: m_i a + c_g,i v + c_c,i sign(v).
 
@@ -195,21 +230,73 @@ class AxisFeedforward:
 
     def __init__(self, params: GantryParameters, dt: float) -> None:
         p = params
-        self.mass = axis_masses(p)
-        self.viscous = (p.c_g1, p.c_g2, p.c_y)
-        self.coulomb = (p.c_c1, p.c_c2, p.c_cy)
-        self._half_dt = dt / 2.0
+        self.coefficients = np.array((*axis_masses(p), p.c_g1, p.c_g2, p.c_y, p.c_c1, p.c_c2,
+                                      p.c_cy, dt / 2.0))
+        """In ``AXIS_FIELDS`` order."""
 
     def axis(self, i: int, velocity: float, acceleration: float) -> float:
         """Feedforward of axis ``i`` (0, 1, 2: X1, X2, Y) for a set-point motion, N."""
-        mean = velocity + acceleration * self._half_dt
-        return (self.mass[i] * acceleration + self.viscous[i] * mean
-                + coulomb(self.coulomb[i], mean))
+        return axis_feedforward(self.coefficients, i, velocity, acceleration)
 
     def forces(self, ref: Sequence[float]) -> tuple[float, float, float]:
         """(F1, F2, Fy) feedforward for the tick's set-point, N."""
-        axis = self.axis
-        return axis(0, ref[3], ref[6]), axis(1, ref[4], ref[7]), axis(2, ref[5], ref[8])
+        c = self.coefficients
+        return (axis_feedforward(c, 0, ref[3], ref[6]), axis_feedforward(c, 1, ref[4], ref[7]),
+                axis_feedforward(c, 2, ref[5], ref[8]))
+
+
+MODEL_FIELDS = ("total_mass", "unbalance", "payload_mass", "inertia_fixed", "L_b", "inv_L_b",
+                "half_dt", "c_g_sum", "c_g_diff", "c_b", "k_b", "m_h", "c_y", "c_c1", "c_c2",
+                "c_cy", "anticipation")
+"""Coefficients of the model inversion: the modal model (``ModalModel.coefficients``),
+L_b and 1/L_b (m, 1/m), T/2 (s), c_g1 + c_g2 and c_g1 - c_g2, c_b1 + c_b2 (N s/m, N m
+s/rad), k_b1 + k_b2 (N m/rad), m_h (kg), c_y (N s/m), the Coulomb forces (N) and the
+anticipation's sign times m_h d (kg m)."""
+_M = {name: i for i, name in enumerate(MODEL_FIELDS)}
+_LENGTH, _INV_LENGTH, _HALF_DT = _M["L_b"], _M["inv_L_b"], _M["half_dt"]
+_CG_SUM, _CG_DIFF, _CB, _KB = _M["c_g_sum"], _M["c_g_diff"], _M["c_b"], _M["k_b"]
+_MH, _CY, _CC1, _ANTICIPATION = _M["m_h"], _M["c_y"], _M["c_c1"], _M["anticipation"]
+
+
+@compiled
+def model_modal_forces(m: np.ndarray, ref: np.ndarray) -> tuple[float, float, float, float]:
+    """(F_η1, F_η2, φ12, J) of the tick's set-point: modal forces (N, N m), m, kg m²
+    (``ModelFeedforward``; ``m`` in ``MODEL_FIELDS`` order)."""
+    half_dt, length, inv_length = m[_HALF_DT], m[_LENGTH], m[_INV_LENGTH]
+    phi = modal_phi12(m[0], m[1], m[2], ref[2])
+    _, omega = common_yaw(ref[3], ref[4], inv_length)
+    common_a, alpha = common_yaw(ref[6], ref[7], inv_length)
+    _, theta = common_yaw(ref[0], ref[1], inv_length)
+    deta1 = 0.5 * (ref[3] + ref[4]) - phi * omega
+    ddeta1 = common_a - phi * alpha
+    veta1, veta2 = deta1 + ddeta1 * half_dt, omega + alpha * half_dt
+    inertia = modal_inertia(m[0], m[1], m[2], m[3], ref[2])
+    c11 = m[_CG_SUM]
+    c12 = c11 * phi + m[_CG_DIFF] * length * 0.5
+    c22 = m[_CB] + c11 * (length * length * 0.25 + phi * phi) + m[_CG_DIFF] * length * phi
+    f_eta1 = m[0] * ddeta1 + c11 * veta1 + c12 * veta2
+    f_eta2 = inertia * alpha + c12 * veta1 + c22 * veta2 + m[_KB] * (theta + veta2 * half_dt)
+    return f_eta1, f_eta2, phi, inertia
+
+
+@compiled
+def model_motors(m: np.ndarray, f_eta1: float, f_eta2: float, phi: float, ref: np.ndarray
+                 ) -> tuple[float, float, float]:
+    """Modal forces to (F1, F2, Fy): eq. (43), anticipation, Y model and Coulomb, N."""
+    half_dt = m[_HALF_DT]
+    f_theta = f_eta2 - phi * f_eta1 - m[_ANTICIPATION] * ref[8]
+    f1, f2 = motor_forces(f_eta1, f_theta, m[_INV_LENGTH])
+    vy = ref[5] + ref[8] * half_dt
+    return (f1 + coulomb_force(m[_CC1], ref[3] + ref[6] * half_dt),
+            f2 + coulomb_force(m[_CC1 + 1], ref[4] + ref[7] * half_dt),
+            m[_MH] * ref[8] + m[_CY] * vy + coulomb_force(m[_CC1 + 2], vy))
+
+
+@compiled
+def model_feedforward(m: np.ndarray, ref: np.ndarray) -> tuple[float, float, float]:
+    """(F1, F2, Fy) of the model inversion for the tick's set-point, N."""
+    f_eta1, f_eta2, phi, _ = model_modal_forces(m, ref)
+    return model_motors(m, f_eta1, f_eta2, phi, ref)
 
 
 class ModelFeedforward:
@@ -232,33 +319,15 @@ class ModelFeedforward:
         p = params
         self.modal = ModalModel.of(p)
         self.length = p.L_b
-        self._inv_length = 1.0 / p.L_b
-        self._half_dt = dt / 2.0
-        self._cg_sum, self._cg_diff = p.c_g1 + p.c_g2, p.c_g1 - p.c_g2
-        self._cb, self._k = p.c_b1 + p.c_b2, p.k_b1 + p.k_b2
-        self._mh, self._cy = p.m_h, p.c_y
-        self._coulomb = (p.c_c1, p.c_c2, p.c_cy)
-        self._anticipation = anticipation * p.m_h * p.d
+        self.coefficients = np.array((
+            *self.modal.coefficients(), p.L_b, 1.0 / p.L_b, dt / 2.0, p.c_g1 + p.c_g2,
+            p.c_g1 - p.c_g2, p.c_b1 + p.c_b2, p.k_b1 + p.k_b2, p.m_h, p.c_y, p.c_c1, p.c_c2,
+            p.c_cy, anticipation * p.m_h * p.d))
+        """In ``MODEL_FIELDS`` order."""
 
     def modal_forces(self, ref: Sequence[float]) -> tuple[float, float, float, float]:
         """(F_η1, F_η2, φ12, J) of the tick's set-point: modal forces (N, N m), m, kg m²."""
-        half_dt, length = self._half_dt, self.length
-        phi = self.modal.phi12(ref[2])
-        _, omega = common_yaw(ref[3], ref[4], self._inv_length)
-        common_a, alpha = common_yaw(ref[6], ref[7], self._inv_length)
-        _, theta = common_yaw(ref[0], ref[1], self._inv_length)
-        deta1 = 0.5 * (ref[3] + ref[4]) - phi * omega
-        ddeta1 = common_a - phi * alpha
-        veta1, veta2 = deta1 + ddeta1 * half_dt, omega + alpha * half_dt
-        inertia = self.modal.inertia(ref[2])
-        c11 = self._cg_sum
-        c12 = c11 * phi + self._cg_diff * length * 0.5
-        c22 = (self._cb + c11 * (length * length * 0.25 + phi * phi)
-               + self._cg_diff * length * phi)
-        f_eta1 = self.modal.total_mass * ddeta1 + c11 * veta1 + c12 * veta2
-        f_eta2 = (inertia * alpha + c12 * veta1 + c22 * veta2
-                  + self._k * (theta + veta2 * half_dt))
-        return f_eta1, f_eta2, phi, inertia
+        return model_modal_forces(self.coefficients, as_row(ref))
 
     def motors(self, f_eta1: float, f_eta2: float, phi: float, ref: Sequence[float]
                ) -> tuple[float, float, float]:
@@ -266,16 +335,8 @@ class ModelFeedforward:
 
         Feedback added to ``f_eta1``, ``f_eta2`` goes through the same map.
         """
-        half_dt = self._half_dt
-        f_theta = f_eta2 - phi * f_eta1 - self._anticipation * ref[8]
-        f1, f2 = motor_forces(f_eta1, f_theta, self._inv_length)
-        c1, c2, cy = self._coulomb
-        vy = ref[5] + ref[8] * half_dt
-        return (f1 + coulomb(c1, ref[3] + ref[6] * half_dt),
-                f2 + coulomb(c2, ref[4] + ref[7] * half_dt),
-                self._mh * ref[8] + self._cy * vy + coulomb(cy, vy))
+        return model_motors(self.coefficients, f_eta1, f_eta2, phi, as_row(ref))
 
     def forces(self, ref: Sequence[float]) -> tuple[float, float, float]:
         """(F1, F2, Fy) feedforward for the tick's set-point, N."""
-        f_eta1, f_eta2, phi, _ = self.modal_forces(ref)
-        return self.motors(f_eta1, f_eta2, phi, ref)
+        return model_feedforward(self.coefficients, as_row(ref))

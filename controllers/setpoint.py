@@ -59,7 +59,11 @@ class Reference:
         hold-interval means (:meth:`hold_acceleration`). Built once before a
         run so the control callback indexes a list instead of slicing arrays.
         """
-        return np.hstack([self.position, self.velocity, self.hold_acceleration()]).tolist()
+        return self.row_array().tolist()
+
+    def row_array(self) -> np.ndarray:
+        """:meth:`rows` as one float64 array (ticks, 9)."""
+        return np.hstack([self.position, self.velocity, self.hold_acceleration()])
 
 
 Sampler = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]

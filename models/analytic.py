@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from .compiled import compiled
 from .laws import coulomb_friction, m12, m22
 from .parameters import GantryParameters
 
@@ -21,6 +22,8 @@ __all__ = [
     "bearing_m23",
     "coulomb_viscous_force",
     "mass_matrix",
+    "modal_inertia",
+    "modal_phi12",
     "phi12",
     "yaw_modal_inertia",
     "yaw_natural_frequency",
@@ -94,12 +97,31 @@ class ModalModel:
 
     def phi12(self, y: float) -> float:
         """φ12 = -M12/M11 = [m_h Y - (m_1 - m_2) L_b/2] / M (eq. 29 corrected), m."""
-        return (self.payload_mass * y - self.unbalance) / self.total_mass
+        return modal_phi12(self.total_mass, self.unbalance, self.payload_mass, y)
 
     def inertia(self, y: float) -> float:
         """Rotary inertia about the centre of mass, M22 - M12²/M11 (eq. 33), kg m²."""
-        phi = self.phi12(y)
-        return self.inertia_fixed + self.payload_mass * y * y - self.total_mass * phi * phi
+        return modal_inertia(self.total_mass, self.unbalance, self.payload_mass,
+                             self.inertia_fixed, y)
+
+    def coefficients(self) -> tuple[float, float, float, float]:
+        """(total_mass, unbalance, payload_mass, inertia_fixed): the arguments of
+        :func:`modal_phi12` and :func:`modal_inertia`."""
+        return self.total_mass, self.unbalance, self.payload_mass, self.inertia_fixed
+
+
+@compiled
+def modal_phi12(total_mass: float, unbalance: float, payload_mass: float, y: float) -> float:
+    """φ12 of :class:`ModalModel` from its attributes (compiled: the controllers' law), m."""
+    return (payload_mass * y - unbalance) / total_mass
+
+
+@compiled
+def modal_inertia(total_mass: float, unbalance: float, payload_mass: float,
+                  inertia_fixed: float, y: float) -> float:
+    """The rotary inertia of :class:`ModalModel` from its attributes (compiled), kg m²."""
+    phi = modal_phi12(total_mass, unbalance, payload_mass, y)
+    return inertia_fixed + payload_mass * y * y - total_mass * phi * phi
 
 
 def phi12(p: GantryParameters, y: float) -> float:

@@ -33,6 +33,9 @@
           tolerance="1e-12" ls_iterations="20">
     <flag contact="disable" autoreset="disable" diagexact="enable" island="disable"/>
   </option>
+  <!-- userdata[0] holds the address of the twin's native control context: MuJoCo hands
+       its control callback nothing but the model and the data (twin/native_control.py). -->
+  <size nuserdata="1"/>
 
   <default>
     <default class="gantry">

@@ -23,11 +23,13 @@ from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
+from .compiled import compiled
+
 if TYPE_CHECKING:
     from .parameters import GantryParameters
 
-__all__ = ["coulomb_friction", "coulomb_sign", "detent_force", "friction_ripple", "m12",
-           "m22"]
+__all__ = ["coulomb_force", "coulomb_friction", "coulomb_sign", "detent_force", "friction_ripple",
+           "m12", "m22"]
 
 Value = TypeVar("Value", float, np.ndarray)
 """A float or an array of them; a law returns the same kind."""
@@ -62,6 +64,13 @@ def coulomb_sign(velocity: Value, dead_band: float = 0.0, smooth_band: float = 0
     return 1.0 if velocity > 0.0 else (-1.0 if velocity < 0.0 else 0.0)
 
 
+@compiled
+def coulomb_force(force: float, velocity: float) -> float:
+    """c_c sign(v) of one velocity with the bare sign (0 at rest and for a NaN), N: the
+    controllers' per-tick law, compiled (``models.compiled``)."""
+    return force if velocity > 0.0 else (-force if velocity < 0.0 else 0.0)
+
+
 def coulomb_friction(force: float, velocity: Value, dead_band: float = 0.0,
                      smooth_band: float = 0.0) -> Value:
     """Coulomb friction ``force`` c_c (N) signed by the motion: c_c sign(v), N.
@@ -69,6 +78,8 @@ def coulomb_friction(force: float, velocity: Value, dead_band: float = 0.0,
     The direction is the motion's (the force that opposes it is the negative);
     ``dead_band`` and ``smooth_band`` as in :func:`coulomb_sign`.
     """
+    if dead_band == 0.0 and smooth_band == 0.0 and not isinstance(velocity, np.ndarray):
+        return coulomb_force(force, velocity)  # type: ignore[return-value]
     sign = coulomb_sign(velocity, dead_band, smooth_band)
     if isinstance(sign, np.ndarray) or smooth_band > 0.0:
         return force * sign

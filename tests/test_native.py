@@ -1,15 +1,23 @@
-"""Native code: the zero timer, the compiled friction step, the one-line fallback without numba."""
+"""Native code: the zero timer, the compiled friction step and control loop (the Python
+ones to the last bit), the one-line fallback without numba."""
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
+from typing import Any
 
 import mujoco
 import numpy as np
 import pytest
 
+from gantry_twin.controllers import BASELINE, CANDIDATE, CONTROLLERS, make_controller
+from gantry_twin.twin import native_run
 from gantry_twin.twin.machine import GantryTwin
+from gantry_twin.twin.runner import Recording, simulate
+from gantry_twin.twin.scenarios import get_scenario
+from gantry_twin.twin.supervision import DEFAULT_LIMITS, Limits
 
 
 def test_the_twin_runs_with_mujocos_timers_off() -> None:
@@ -73,3 +81,86 @@ def test_under_a_python_hook_the_friction_law_steps_in_python() -> None:
     finally:
         mujoco.set_mjcb_control(None)
     twin.step(3)  # and the twin steps on
+
+
+def _both_loops(controller: str, scenario: str, x1_mass: float | None = None, **kwargs: Any
+                ) -> tuple[Recording, Recording]:
+    recordings = []
+    for native in (False, True):
+        twin = GantryTwin()
+        built = make_controller(controller, twin.params, 1e-4, twin.force_limits)
+        if x1_mass is not None:
+            built._law[1] = x1_mass  # the X1 mass the per-axis feedforward believes
+        if native:
+            assert native_run.plan(twin, built, get_scenario(scenario).reference(1e4), False,
+                                   None, 1e-4, 1) is not None
+        recordings.append(simulate(twin, built, get_scenario(scenario).reference(1e4),
+                                   native=native, **kwargs))
+    return recordings[0], recordings[1]
+
+
+def _assert_same(python: Recording, native: Recording) -> None:
+    assert python.ticks == native.ticks
+    for field in ("time", "position", "velocity", "force", "yaw", "base"):
+        assert np.array_equal(getattr(python, field), getattr(native, field), equal_nan=True), field
+    assert repr(python.fault) == repr(native.fault)  # a NaN value equal to a NaN
+
+
+@pytest.mark.parametrize("controller", sorted(CONTROLLERS))
+def test_every_built_in_controller_runs_natively_as_in_python(controller: str) -> None:
+    """The compiled loop is the Python loop to the last bit (the same flat law, the
+    same recording), on both point-to-point moves, supervised."""
+    for scenario in ("p2p-sync", "p2p-diagonal"):
+        _assert_same(*_both_loops(controller, scenario, limits=DEFAULT_LIMITS))
+
+
+@pytest.mark.parametrize("controller", [BASELINE, CANDIDATE])
+def test_the_ballbar_runs_natively_as_in_python(controller: str) -> None:
+    _assert_same(*_both_loops(controller, "ballbar", limits=DEFAULT_LIMITS))
+
+
+@pytest.mark.parametrize("limits", [
+    Limits(following_error=(2e-9, 5e-3, 5e-3)),  # X1 trips on a following error
+    Limits(desync=1e-12),  # the first tick's X1 - X2 rounding is beyond it
+    Limits(following_error=(5e-3, 1e-9, 5e-3), following_time=1e-3)])  # X2, for 10 ticks
+def test_a_native_trip_is_the_python_trip(limits: Limits) -> None:
+    python, native = _both_loops(BASELINE, "p2p-sync", limits=limits)
+    _assert_same(python, native)
+    assert native.fault is not None and native.ticks < len(native.reference.time)
+
+
+@pytest.mark.parametrize(("x1_mass", "fault"), [(1e4, "force_saturation"),
+                                                 (math.nan, "nonfinite_force")])
+def test_a_native_force_trip_is_the_python_one(x1_mass: float, fault: str) -> None:
+    python, native = _both_loops(BASELINE, "p2p-sync", x1_mass, limits=DEFAULT_LIMITS)
+    _assert_same(python, native)
+    assert native.fault is not None and native.fault.name == fault
+
+
+def test_a_mujoco_warning_stops_the_native_loop_as_the_python_one() -> None:
+    """Unsupervised, a force that is not finite trips MuJoCo's bad-control warning."""
+    python, native = _both_loops(BASELINE, "p2p-sync", math.nan)
+    _assert_same(python, native)
+    assert native.fault is not None and native.fault.name == "mujoco_warning"
+
+
+def test_the_native_loop_is_not_taken_where_it_cannot_be_the_same() -> None:
+    """A user's controller, realism in the tick, a Python hook: the Python loop runs."""
+    reference = get_scenario("p2p-sync").reference(1e4)
+    twin = GantryTwin()
+    built = make_controller(BASELINE, twin.params, 1e-4, twin.force_limits)
+
+    class Own(type(built)):  # type: ignore[misc]
+        def update(self, ref: Any, meas: Any) -> tuple[float, float, float]:
+            return super().update(ref, meas)
+
+    own = Own(twin.params, 1e-4, twin.force_limits)
+    assert own.native() is None
+    assert native_run.plan(twin, own, reference, False, None, 1e-4, 1) is None
+    assert native_run.plan(twin, built, reference, True, None, 1e-4, 1) is None
+    mujoco.set_mjcb_passive(lambda m, d: None)
+    try:
+        assert native_run.plan(twin, built, reference, False, None, 1e-4, 1) is None
+    finally:
+        mujoco.set_mjcb_passive(None)
+    assert native_run.plan(twin, built, reference, False, None, 1e-4, 1) is not None

@@ -34,6 +34,8 @@ import mujoco
 import numpy as np
 
 from .native_mujoco import (
+    CONTEXT,
+    STATUS,
     field_offset,
     kernels,
     mujoco_function,
@@ -191,19 +193,34 @@ class IdealCoulomb:
             for _ in range(nstep):
                 self.step()
             return
-        kernel, functions, pointers = native
-        saved = self._saved
-        while nstep > 0:
-            done = kernel(functions, pointers, nstep, self._sliding_array, self._checks_array)
-            nstep -= done
-            if nstep:  # step ``done`` holds an event
+        self.native_steps(nstep, _NO_TICKS)
+
+    def native_steps(self, nstep: int, context: np.ndarray) -> int:
+        """``nstep`` steps through the compiled kernel (``compiled`` must be True), the
+        events resolved here; stops early after a step whose control tick faulted
+        (``context``'s status). Returns the steps taken."""
+        kernel, functions, pointers = self._native()  # type: ignore[misc]
+        saved, left = self._saved, nstep
+        while left > 0:
+            done = kernel(functions, pointers, left, self._sliding_array, self._checks_array,
+                          context)
+            left -= done
+            if left:  # step ``done`` holds an event or a fault
+                left -= 1
+                if context[STATUS]:
+                    return nstep - left
                 self._events(float(saved[0]))
-                nstep -= 1
+        return nstep
+
+    @property
+    def free_running(self) -> bool:
+        """True when every axis slides freely (c_c = 0): a step is a bare ``mj_step``."""
+        return len(self._free) == 3
 
     @property
     def compiled(self) -> bool:
         """True when :meth:`steps` runs its hot path compiled (see there)."""
-        return self._factor is None and self._native() is not None
+        return self._factor is None and len(self._free) < 3 and self._native() is not None
 
     def _native(self) -> tuple[Callable[..., int], np.ndarray, np.ndarray] | None:
         if self._compiled is None:
@@ -216,9 +233,9 @@ class IdealCoulomb:
                 pointers = np.array([self._model._address, data._address,
                                      self._saved.ctypes.data, _STATE, self._qvel.ctypes.data,
                                      data._address + offset], dtype=np.intp)
-                kernel = module.coulomb_steps
+                kernel = module.physics_steps
                 if native_compiles(lambda: kernel(functions, pointers, 0, self._sliding_array,
-                                                  self._checks_array)):  # steps nothing
+                                                  self._checks_array, _NO_TICKS)):  # no step
                     self._compiled = (kernel, functions, pointers)
         return self._compiled or None
 
@@ -352,6 +369,10 @@ class IdealCoulomb:
                                        dtype=float).reshape(-1, 2)
         self._checks_array = np.array([(row, limit) for _, row, limit in self._checks],
                                       dtype=float).reshape(-1, 2)
+
+
+_NO_TICKS = np.zeros(len(CONTEXT), dtype=np.int64)
+"""A native context with no control tick."""
 
 
 def _advance(model: mujoco.MjModel, data: mujoco.MjData, span: float, dt: float) -> None:

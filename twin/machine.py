@@ -76,6 +76,11 @@ class GantryTwin:
         """Motor force limits F1, F2, Fy, N."""
         self.encoder_slice = self._sensor_slice(ENCODERS)
         """Slice of sensordata holding the encoders, in ENCODERS order."""
+        self.yaw_index = int(self.model.joint("flex1").qposadr[0])
+        """qpos index of the cross-arm's yaw Θ (flexure 1)."""
+        base = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "base_x")
+        self.base_index = None if base < 0 else int(self.model.jnt_qposadr[base])
+        """qpos index of the base's displacement (realism's base mode), or None."""
         self.friction: IdealCoulomb | LuGreFriction | None = None
         """The friction law and its step, or None with MuJoCo's soft friction."""
         factor = realism.friction.factor if realism.friction is not None else None

@@ -19,22 +19,11 @@ from typing import Any
 
 import mujoco
 
+from gantry_twin.models.compiled import numba_or_none
+
 __all__ = ["install_zero_timer", "numba_or_none"]
 
 _STATE: dict[str, Any] = {}
-
-
-def numba_or_none() -> Any:
-    """The numba module, or None (said once on stderr) where it cannot be imported."""
-    if "numba" not in _STATE:
-        try:
-            import numba
-        except Exception as error:  # ImportError, or LLVM failing to load
-            numba = None
-            print(f"gantry-twin: numba unavailable ({type(error).__name__}: {error}); "
-                  "the loop runs in Python", file=sys.stderr)
-        _STATE["numba"] = numba
-    return _STATE["numba"]
 
 
 def _zero_timer() -> Any:

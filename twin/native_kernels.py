@@ -13,7 +13,9 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-__all__ = ["coulomb_steps"]
+from .native_mujoco import PENDING, STATUS, SUBSTEP, SUBSTEPS
+
+__all__ = ["physics_steps"]
 
 _BYTES = ir.IntType(8).as_pointer()
 _DOUBLES = ir.DoubleType().as_pointer()
@@ -25,6 +27,22 @@ def _doubles(typingctx, address):  # type: ignore[no-untyped-def]
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
         return builder.inttoptr(args[0], _DOUBLES)
     return types.CPointer(types.float64)(types.intp), codegen
+
+
+@intrinsic
+def _int64s(typingctx, address):  # type: ignore[no-untyped-def]
+    """The int64 pointer at integer ``address``."""
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.inttoptr(args[0], ir.IntType(64).as_pointer())
+    return types.CPointer(types.int64)(types.intp), codegen
+
+
+@intrinsic
+def _int32s(typingctx, address):  # type: ignore[no-untyped-def]
+    """The int32 pointer at integer ``address``."""
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.inttoptr(args[0], ir.IntType(32).as_pointer())
+    return types.CPointer(types.int32)(types.intp), codegen
 
 
 @intrinsic
@@ -59,28 +77,41 @@ def _call_get_state(typingctx, function, model, data, state, spec):  # type: ign
 
 
 @numba.njit(cache=True)
-def coulomb_steps(functions: np.ndarray, pointers: np.ndarray, steps: int,
-                  sliding: np.ndarray, checks: np.ndarray) -> int:  # pragma: no cover (compiled)
-    """Up to ``steps`` physics steps of the exact Coulomb law's hot path, in C.
+def physics_steps(functions: np.ndarray, pointers: np.ndarray, steps: int, sliding: np.ndarray,
+                  checks: np.ndarray, context: np.ndarray) -> int:  # pragma: no cover (compiled)
+    """Up to ``steps`` physics steps in C: the exact Coulomb law's hot path, the control
+    tick's arming, the stop on a tick's fault.
 
-    Each step saves the state, steps, and tests what ``IdealCoulomb.step`` tests:
-    a sliding joint whose velocity changed sign, a stuck joint held beyond c_c.
-    Returns the index of the first step that holds such an event (the state is the
-    step's end, the saved state its start, for the Python law to resolve), or ``steps``.
+    With the exact law on (``pointers[2]`` nonzero), each step saves the state, steps,
+    and tests what ``IdealCoulomb.step`` tests: a sliding joint whose velocity changed
+    sign, a stuck joint held beyond c_c. When ``context`` counts steps per tick, the
+    first step of every tick marks the tick due (the native control callback runs it at
+    that step's first stage). Returns the index of the first step that holds an event
+    or whose tick faulted (the state is the step's end, the saved state its start, for
+    the Python law to resolve), or ``steps``.
 
     Args:
       functions: C addresses of mj_getState and mj_step.
-      pointers: mjModel, mjData, the saved-state buffer, the state spec, qvel, and the
-        address of mjData's efc_force field.
+      pointers: mjModel, mjData, the saved-state buffer (0: no friction law), the state
+        spec, qvel, and the address of mjData's efc_force field.
       sliding: (dof, sign) of each sliding joint. checks: (efc row, c_c) of each stuck one.
+      context: ``native_mujoco.CONTEXT`` first.
     """
     get_state, step = functions[0], functions[1]
     model, data, saved, spec, qvel, efc_field = (pointers[0], pointers[1], pointers[2],
                                                  pointers[3], pointers[4], pointers[5])
     velocity = _doubles(qvel)
+    substeps = context[SUBSTEPS]
     for i in range(steps):
-        _call_get_state(get_state, model, data, saved, spec)
+        if substeps:
+            if context[SUBSTEP] == 0:
+                context[PENDING] = 1
+            context[SUBSTEP] = (context[SUBSTEP] + 1) % substeps
+        if saved:
+            _call_get_state(get_state, model, data, saved, spec)
         _call_model_data(step, model, data)
+        if context[STATUS]:
+            return i
         for j in range(sliding.shape[0]):
             if velocity[np.intp(sliding[j, 0])] * sliding[j, 1] < 0.0:
                 return i

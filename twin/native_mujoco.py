@@ -29,8 +29,15 @@ import mujoco
 
 from .native import numba_or_none
 
-__all__ = ["field_offset", "kernels", "mujoco_function", "native_compiles",
-           "python_hook_installed"]
+__all__ = ["CONTEXT", "PENDING", "STATUS", "SUBSTEP", "SUBSTEPS", "field_offset", "kernels",
+           "mujoco_function", "native_compiles", "python_hook_installed"]
+
+CONTEXT = ("pending", "substep", "substeps", "status")
+"""The first words of a native run's int64 context (``twin.native_control`` adds the
+rest): the control tick is due at the next callback, the physics step within the tick,
+steps per tick (0: none, only physics is stepped), and why the callback stopped (0: it
+did not)."""
+PENDING, SUBSTEP, SUBSTEPS, STATUS = range(len(CONTEXT))
 
 _SCAN_POINTERS = 1 << 16
 """Most pointer-sized words of mjData searched for a field (efc_force's is at 158 KiB in 4.0)."""
@@ -47,10 +54,17 @@ def mujoco_function(name: str) -> int:
     return int(ctypes.cast(getattr(_library(), name), ctypes.c_void_p).value or 0)
 
 
+_HOOKS = ("control", "passive", "sensor", "act_dyn", "act_gain", "act_bias", "contactfilter")
+"""MuJoCo's callbacks an ``mj_step`` may call (``mjcb_time`` is the twin's own, native)."""
+
+
 def python_hook_installed() -> bool:
-    """True while a Python (not native) control callback is installed."""
-    hook = mujoco.get_mjcb_control()
-    return hook is not None and not isinstance(hook, ctypes._CFuncPtr)
+    """True while a Python (not native) callback is installed that ``mj_step`` calls."""
+    for name in _HOOKS:
+        hook = getattr(mujoco, f"get_mjcb_{name}")()
+        if hook is not None and not isinstance(hook, ctypes._CFuncPtr):
+            return True
+    return False
 
 
 def _first_word(data: mujoco.MjData, value: int) -> int | None:
@@ -80,7 +94,8 @@ def _offset(field: str, model_xml: str) -> int | None:
     return offsets.pop() if len(offsets) == 1 else None
 
 
-_PROBE = """<mujoco><worldbody><body><joint name="a" type="slide"/><geom size=".1"/></body>
+_PROBE = """<mujoco><size nuserdata="1"/><worldbody>
+<body><joint name="a" type="slide"/><geom size=".1"/></body>
 <body pos="1 0 0"><joint name="b" type="slide"/><geom size=".1"/></body></worldbody>
 <equality><joint joint1="a"/><joint joint1="b"/></equality></mujoco>"""
 

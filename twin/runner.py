@@ -33,15 +33,14 @@ from gantry_twin.controllers.kit import Meas, Ref
 from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.controllers.user import ControllerError, ControllerOutputError
 
-from . import interrupt
-from .build import ACTUATORS
+from . import interrupt, native_run
 from .friction import IdealCoulomb
 from .injection import Injection
 from .lugre import LuGreFriction
 from .machine import GantryTwin
 from .native import install_zero_timer
-from .plant import JOINTS, AxisForces, in_loop
-from .supervision import AXES, Fault, Limits, Supervisor, Trip
+from .plant import AxisForces, in_loop
+from .supervision import Fault, Limits, Supervisor, Trip, warning_fault
 
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
@@ -164,28 +163,12 @@ class _Loop:
     check: Callable[[int, list[float], list[float], Any], None] | None = None
     delay: Callable[[list[float]], list[float]] | None = None
     stage: Callable[[], None] | None = None
+    supervisor: Supervisor | None = None
 
-
-def _warning_fault(twin: GantryTwin, numbers: np.ndarray, k: int, dt: float) -> Fault:
-    """The MuJoCo warnings raised since the last tick, as a fault naming the axis."""
-    raised = [int(i) for i in np.flatnonzero(numbers)]
-    names = ", ".join(mujoco.mjtWarning(i).name.removeprefix("mjWARN_") for i in raised)
-    # The cause comes first in MuJoCo's order of computation: a bad control, then
-    # a bad acceleration; the bad qpos and qvel follow from them.
-    order = [mujoco.mjtWarning.mjWARN_BADCTRL, mujoco.mjtWarning.mjWARN_BADQACC]
-    cause = next((int(w) for w in order if numbers[w]), raised[0])
-    info = int(twin.data.warning[cause].lastinfo)
-    model, axis = twin.model, None
-    if cause == mujoco.mjtWarning.mjWARN_BADCTRL and 0 <= info < model.nu:
-        axis = _AXIS_OF[model.actuator(info).name]
-    elif 0 <= info < model.nv:
-        joint = model.joint(int(model.dof_jntid[info])).name
-        axis = _AXIS_OF.get(joint, joint)
-    what = "actuator" if cause == mujoco.mjtWarning.mjWARN_BADCTRL else "dof"
-    return Fault(f"MuJoCo warning {names} ({what} {info})", k * dt, "mujoco_warning", axis)
-
-
-_AXIS_OF = dict(zip(JOINTS + ACTUATORS, AXES * 2, strict=True))
+    @property
+    def per_tick(self) -> bool:
+        """True when realism or an injection acts in the tick (the loop stays Python)."""
+        return any(f is not None for f in (self.read, self.corrupt, self.delay, self.stage))
 
 
 def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
@@ -195,8 +178,7 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
     data = twin.data
     encoders = data.sensordata[twin.encoder_slice]  # views, made once
     ctrl, qpos, warnings = data.ctrl, data.qpos, data.warning.number
-    yaw_index = int(twin.model.joint("flex1").qposadr[0])
-    base_index = _base_index(twin)
+    yaw_index, base_index = twin.yaw_index, twin.base_index
     # Flat Python lists: a slice assignment costs a third of a numpy row write.
     meas_buf, force_buf = buffers["meas"], buffers["force"]
     yaw_buf, base_buf = buffers["yaw"], buffers["base"]
@@ -224,7 +206,7 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
         done[0] = k + 1
         try:
             if any(warnings.tolist()):  # a third of ndarray.any()'s cost per tick
-                raise Trip(_warning_fault(twin, warnings, k, dt))
+                raise Trip(warning_fault(twin, k * dt))
             if signals:
                 signum = interrupt.received()  # seen: the deadline is called off
                 raise Trip(Fault(f"interrupted by {interrupt.signal_name(signum or signals[0])}",
@@ -290,32 +272,35 @@ def _step_ticks(twin: GantryTwin, hook: Callable[[mujoco.MjModel, mujoco.MjData]
             friction_step()
 
 
-def _base_index(twin: GantryTwin) -> int | None:
-    model = twin.model
-    if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "base_x") < 0:
-        return None
-    return int(model.joint("base_x").qposadr[0])
-
-
 def _loop(twin: GantryTwin, controller: Controller, reference: Reference, dt: float,
           limits: Limits | None, injection: Injection | None) -> tuple[_Loop, AxisForces | None]:
-    loop = _Loop(rows=reference.rows(), update=controller.update)
+    loop = _Loop(rows=[], update=controller.update)
     if limits is not None:
-        loop.check = Supervisor(limits, twin.force_limits, dt).check
+        loop.supervisor = Supervisor(limits, twin.force_limits, dt)
+        loop.check = loop.supervisor.check
     external = injection.external() if injection is not None else None
     loop.read, loop.delay, forces = in_loop(twin, dt, len(reference.time), external)
     if forces is not None:
         loop.stage = forces.apply
     if injection is not None:
-        injection.corrupt_setpoints(loop.rows, dt)
         loop.corrupt = injection.force()
-    loop.rows = [Ref._make(row) for row in loop.rows]  # named, once the rows are final
     return loop, forces
+
+
+def _python_rows(loop: _Loop, reference: Reference, injection: Injection | None, dt: float
+                 ) -> None:
+    """The set-point rows the Python loop indexes: floats, corrupted by ``injection``,
+    named once final."""
+    rows = reference.rows()
+    if injection is not None:
+        injection.corrupt_setpoints(rows, dt)
+    loop.rows = [Ref._make(row) for row in rows]
 
 
 def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
              control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ, chunk_ticks: int = 500,
-             limits: Limits | None = None, injection: Injection | None = None) -> Recording:
+             limits: Limits | None = None, injection: Injection | None = None,
+             native: bool = True) -> Recording:
     """Runs ``controller`` on ``twin`` along ``reference``, one tick per sample.
 
     The stage starts at rest at the first reference sample. A supervision
@@ -333,6 +318,8 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
       chunk_ticks: ticks stepped in C between two checks of the state.
       limits: supervision limits; None runs unsupervised.
       injection: a fault to inject, or None.
+      native: False keeps a built-in controller's loop in Python (``twin.native_run``
+        runs it compiled where it can: the same law, to the last bit).
     """
     _refuse_if_busy()  # before any mj_forward would call the foreign hook
     install_zero_timer()  # see GantryTwin.step
@@ -348,6 +335,10 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     if forces is not None:
         forces.reset()
     twin.reset(*reference.position[0])
+    native = native_run.plan(twin, controller, reference, loop.per_tick or injection is not None,
+                             loop.supervisor, dt, substeps) if native else None
+    if native is None:
+        _python_rows(loop, reference, injection, dt)
     callback = _make_callback(twin, loop, substeps, dt, buffers, done)
     armed = loop.stage is None
     fault = None
@@ -355,12 +346,16 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     limit = interrupt.tick_timeout_s()
     watch = contextlib.nullcontext() if limit is None else interrupt.watching(
         interrupt.stall_probe(done, limit, lambda k: f"tick {k} at t = {k * dt:.4f} s"))
-    with _installed(callback), watch:
+    with _installed(callback if native is None else native.callback), watch:
         try:
             controller.reset()
             while done[0] < n:
+                ticks = min(chunk_ticks, n - done[0])
                 with twin.physics.check_invalid_state():
-                    _step_ticks(twin, callback, armed, substeps, min(chunk_ticks, n - done[0]))
+                    if native is None:
+                        _step_ticks(twin, callback, armed, substeps, ticks)
+                    else:
+                        native.step(ticks, done)
         except Trip as trip:
             fault = trip.fault
         except ControllerOutputError as error:
@@ -377,16 +372,25 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
                           "mujoco_error")
         except Exception as error:
             fault = Fault(f"controller {type(error).__name__}: {error}", _last_tick(done, dt))
+        finally:
+            if native is not None:
+                native.close()
     if forces is not None:
         forces.reset()
         data.qfrc_applied[:] = 0.0
     k = done[0]
-    meas = np.array(buffers["meas"][:6 * k], dtype=float).reshape(k, 6)
+    if native is not None:
+        done[0] = k = int(native.context[native_run.TICK])
+        recorded = native.recorded(k)
+    else:
+        recorded = {"meas": np.array(buffers["meas"][:6 * k], dtype=float).reshape(k, 6),
+                    "force": np.array(buffers["force"][:3 * k], dtype=float).reshape(k, 3),
+                    "yaw": np.array(buffers["yaw"][:k], dtype=float),
+                    "base": np.array(buffers["base"][:k], dtype=float)}
+    meas = recorded["meas"]
     return Recording(reference=reference, time=reference.time[:k], position=meas[:, :3],
-                     velocity=meas[:, 3:],
-                     force=np.array(buffers["force"][:3 * k], dtype=float).reshape(k, 3),
-                     yaw=np.array(buffers["yaw"][:k], dtype=float), fault=fault,
-                     base=np.array(buffers["base"][:k], dtype=float), seed=twin.seed)
+                     velocity=meas[:, 3:], force=recorded["force"], yaw=recorded["yaw"],
+                     fault=fault, base=recorded["base"], seed=twin.seed)
 
 
 def _last_tick(done: list[int], dt: float) -> float:

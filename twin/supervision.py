@@ -17,22 +17,35 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 
 from gantry_twin.controllers.base import AXES
+from gantry_twin.controllers.kit import as_row
+from gantry_twin.models.compiled import compiled
 from gantry_twin.models.validation import NON_NEGATIVE, POSITIVE, check_number
+
+from .build import ACTUATORS
+from .friction import JOINTS
+
+if TYPE_CHECKING:
+    from .machine import GantryTwin
 
 __all__ = [
     "AXES",
     "DEFAULT_LIMITS",
     "MECHANICAL_DESYNC_M",
+    "TRIPS",
     "Fault",
     "Limits",
     "RunFaultError",
     "SaturationError",
     "Supervisor",
     "Trip",
+    "supervise",
+    "warning_fault",
 ]
 
 MECHANICAL_DESYNC_M = 0.060
@@ -126,6 +139,49 @@ def _ticks(seconds: float, dt: float) -> int:
     return max(1, round(seconds / dt))
 
 
+TRIPS = ("", "nonfinite_setpoint", "nonfinite_measurement", "nonfinite_force", "desync_limit",
+         "following_error", "force_saturation")
+"""The supervision's trips by code (0: none), as :func:`supervise` returns them."""
+_DESYNC, _FOLLOWING, _SATURATION = 4, 5, 6
+
+
+@compiled
+def _first_nonfinite(values: np.ndarray) -> int:
+    for i in range(values.shape[0]):
+        if not math.isfinite(values[i]):
+            return i
+    return -1
+
+
+@compiled
+def supervise(limits: np.ndarray, counts: np.ndarray, ref: np.ndarray, meas: np.ndarray,
+              force: np.ndarray) -> tuple[int, int, float]:
+    """One tick's checks: (trip code in ``TRIPS`` or 0, axis index, the value that tripped).
+
+    ``limits``: desync (m), following errors X1, X2, Y (m), following and saturation
+    ticks, peak forces F1, F2, Fy (N); ``counts``: ticks beyond the following limit and
+    ticks at the peak, per axis (updated).
+    """
+    # One test on the normal path: NaN and inf propagate through the sums.
+    if not math.isfinite(np.sum(ref) + np.sum(meas) + np.sum(force)):
+        for code, values in ((1, ref), (2, meas), (3, force)):
+            i = _first_nonfinite(values)
+            if i >= 0:
+                return code, i % 3, values[i]
+    desync = meas[0] - meas[1]
+    if abs(desync) > limits[0]:
+        return _DESYNC, -1, desync
+    for i in range(3):
+        error = ref[i] - meas[i]
+        counts[i] = counts[i] + 1.0 if abs(error) > limits[1 + i] else 0.0
+        if counts[i] >= limits[4]:
+            return _FOLLOWING, i, error
+        counts[3 + i] = counts[3 + i] + 1.0 if abs(force[i]) >= limits[6 + i] else 0.0
+        if counts[3 + i] >= limits[5]:
+            return _SATURATION, i, force[i]
+    return 0, -1, 0.0
+
+
 class Supervisor:
     """Checks one tick at a time; raises :class:`Trip` on the first violated limit.
 
@@ -138,53 +194,64 @@ class Supervisor:
     def __init__(self, limits: Limits, force_limits: Sequence[float], dt: float) -> None:
         self.limits = limits
         self._dt = dt
-        self._peak = [SATURATED * f for f in force_limits]
-        self._following_ticks = _ticks(limits.following_time, dt)
-        self._saturation_ticks = _ticks(limits.saturation_time, dt)
-        self._over = [0, 0, 0]
-        self._saturated = [0, 0, 0]
-        self._desync, self._following = limits.desync, limits.following_error
-
-    def _trip(self, k: int, name: str, axis: str | None, reason: str,
-              value: float | None = None, limit: float | None = None) -> None:
-        raise Trip(Fault(reason, k * self._dt, name, axis, value, limit))
+        peak = [SATURATED * f for f in force_limits]
+        self.bounds = np.array([limits.desync, *limits.following_error,
+                                _ticks(limits.following_time, dt),
+                                _ticks(limits.saturation_time, dt), *peak])
+        """The ``limits`` argument of :func:`supervise`."""
+        self.counts = np.zeros(6)
+        """Its ``counts``: this run's."""
 
     def check(self, k: int, ref: Sequence[float], meas: Sequence[float],
               force: Sequence[float]) -> None:
         """Tick ``k``: set-point row, encoder readings, commanded forces."""
-        # One test on the normal path: NaN and inf propagate through the sums.
-        if not math.isfinite(sum(ref) + sum(meas) + sum(force)):
-            self._finite(k, "nonfinite_setpoint", "set-point", ref)
-            self._finite(k, "nonfinite_measurement", "encoder reading", meas)
-            self._finite(k, "nonfinite_force", "force command", force)
-        desync = meas[0] - meas[1]
-        if abs(desync) > self._desync:
-            self._trip(k, "desync_limit", "X1-X2",
-                       f"desynchronisation X1 - X2 = {desync * 1e3:+.2f} mm beyond the "
-                       f"+-{self.limits.desync * 1e3:g} mm limit", desync, self.limits.desync)
-        for i in range(3):
-            error = ref[i] - meas[i]
-            limit = self._following[i]
-            self._over[i] = self._over[i] + 1 if abs(error) > limit else 0
-            if self._over[i] >= self._following_ticks:
-                self._trip(k, "following_error", AXES[i],
-                           f"following error of {AXES[i]} {error * 1e3:+.3f} mm beyond "
-                           f"+-{limit * 1e3:g} mm for {self.limits.following_time * 1e3:g} ms",
-                           error, limit)
-            self._saturated[i] = self._saturated[i] + 1 if abs(force[i]) >= self._peak[i] else 0
-            if self._saturated[i] >= self._saturation_ticks:
-                self._trip(k, "force_saturation", AXES[i],
-                           f"motor of {AXES[i]} at its peak force for "
-                           f"{self.limits.saturation_time * 1e3:g} ms", force[i],
-                           self._peak[i] / SATURATED)
+        code, axis, value = supervise(self.bounds, self.counts, as_row(ref), as_row(meas),
+                                      as_row(force))
+        if code:
+            raise Trip(self.fault(k, code, axis, value))
 
-    def _finite(self, k: int, name: str, what: str, values: Sequence[float]) -> None:
-        if math.isfinite(sum(values)):  # one call on the normal path; NaN and inf propagate
-            return
-        for i, value in enumerate(values):
-            if not math.isfinite(value):
-                axis = AXES[i % 3]
-                self._trip(k, name, axis, f"{what} of {axis} is {value!r}", value)
+    def fault(self, k: int, code: int, axis: int, value: float) -> Fault:
+        """The fault of trip ``code`` (``TRIPS``) at tick ``k`` on axis index ``axis``."""
+        name, time, limits, value = TRIPS[code], k * self._dt, self.limits, float(value)
+        if code < _DESYNC:
+            what = ("set-point", "encoder reading", "force command")[code - 1]
+            return Fault(f"{what} of {AXES[axis]} is {value!r}", time, name, AXES[axis], value)
+        if code == _DESYNC:
+            return Fault(f"desynchronisation X1 - X2 = {value * 1e3:+.2f} mm beyond the "
+                         f"+-{limits.desync * 1e3:g} mm limit", time, name, "X1-X2", value,
+                         limits.desync)
+        if code == _FOLLOWING:
+            limit = limits.following_error[axis]
+            return Fault(f"following error of {AXES[axis]} {value * 1e3:+.3f} mm beyond "
+                         f"+-{limit * 1e3:g} mm for {limits.following_time * 1e3:g} ms",
+                         time, name, AXES[axis], value, limit)
+        return Fault(f"motor of {AXES[axis]} at its peak force for "
+                     f"{limits.saturation_time * 1e3:g} ms", time, name, AXES[axis], value,
+                     float(self.bounds[6 + axis]) / SATURATED)
+
+
+def warning_fault(twin: GantryTwin, time: float) -> Fault:
+    """The MuJoCo warnings raised since the last tick (at ``time``, s), as a fault naming
+    the axis."""
+    numbers = twin.data.warning.number
+    raised = [int(i) for i in np.flatnonzero(numbers)]
+    names = ", ".join(mujoco.mjtWarning(i).name.removeprefix("mjWARN_") for i in raised)
+    # The cause comes first in MuJoCo's order of computation: a bad control, then
+    # a bad acceleration; the bad qpos and qvel follow from them.
+    order = [mujoco.mjtWarning.mjWARN_BADCTRL, mujoco.mjtWarning.mjWARN_BADQACC]
+    cause = next((int(w) for w in order if numbers[w]), raised[0])
+    info = int(twin.data.warning[cause].lastinfo)
+    model, axis = twin.model, None
+    if cause == mujoco.mjtWarning.mjWARN_BADCTRL and 0 <= info < model.nu:
+        axis = _AXIS_OF[model.actuator(info).name]
+    elif 0 <= info < model.nv:
+        joint = model.joint(int(model.dof_jntid[info])).name
+        axis = _AXIS_OF.get(joint, joint)
+    what = "actuator" if cause == mujoco.mjtWarning.mjWARN_BADCTRL else "dof"
+    return Fault(f"MuJoCo warning {names} ({what} {info})", time, "mujoco_warning", axis)
+
+
+_AXIS_OF = dict(zip(JOINTS + ACTUATORS, AXES * 2, strict=True))
 
 
 def saturated_time(force: np.ndarray, force_limits: Sequence[float], dt: float) -> float:

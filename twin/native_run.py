@@ -1,0 +1,176 @@
+"""The closed loop of a built-in controller run natively: physics, tick and recording in C.
+
+:func:`plan` decides: the controller has a flat law (``controllers.flat``), the twin's
+realism adds nothing per tick (no encoder noise, no drive, no forces at every stage, no
+injected fault), the friction law is the exact one with its compiled step (or none),
+and numba compiles. Then :class:`NativeRun` steps a chunk of ticks in one call
+(``native_kernels.physics_steps``) with ``native_control.control_callback`` installed,
+and raises the runner's :class:`~gantry_twin.twin.supervision.Trip` for a fault, so a
+native run ends the way a Python one does; the Python loop runs everything else.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from typing import Any
+
+import numpy as np
+
+from gantry_twin.controllers.base import Controller, NativeLaw
+from gantry_twin.controllers.setpoint import Reference
+from gantry_twin.models.compiled import COMPILED
+
+from . import interrupt
+from .friction import IdealCoulomb
+from .machine import GantryTwin
+from .native_mujoco import (
+    CONTEXT,
+    STATUS,
+    SUBSTEPS,
+    kernels,
+    mujoco_function,
+    native_compiles,
+    python_hook_installed,
+)
+from .supervision import Fault, Supervisor, Trip, warning_fault
+
+__all__ = ["TICK", "NativeRun", "plan"]
+
+_EMPTY = np.zeros((0, 2))
+TICK = len(CONTEXT)
+"""The context's word counting the ticks done (``native_control.CONTROL``)."""
+
+
+@dataclasses.dataclass
+class NativeRun:
+    """A run's context and the arrays it points at (kept alive here), and its stepper."""
+
+    twin: GantryTwin
+    callback: Any
+    """The native ``mjcb_control`` (a ctypes function pointer)."""
+    context: np.ndarray
+    arrays: dict[str, np.ndarray]
+    supervisor: Supervisor | None
+    dt: float
+    substeps: int
+
+    def step(self, ticks: int, done: list[int]) -> None:
+        """Advances ``ticks`` control periods; ``done[0]`` the ticks recorded. Raises
+        :class:`Trip` for a tick's fault or a signal received."""
+        context, steps = self.context, ticks * self.substeps
+        friction = self.twin.friction
+        if isinstance(friction, IdealCoulomb) and friction.compiled:
+            friction.native_steps(steps, context)
+        else:
+            kernel, functions, pointers = _plain(self.twin)
+            kernel(functions, pointers, steps, _EMPTY, _EMPTY, context)
+        k = done[0] = int(context[TICK])
+        if context[STATUS]:
+            raise Trip(self._fault(int(context[STATUS]), k - 1))
+        if interrupt.RECEIVED:
+            signum = interrupt.received()  # seen: the deadline is called off
+            name = interrupt.signal_name(signum or interrupt.RECEIVED[0])
+            raise Trip(Fault(f"interrupted by {name}", (k - 1) * self.dt, "interrupted"))
+
+    def _fault(self, status: int, k: int) -> Fault:
+        from .native_control import WARNING
+
+        if status == WARNING or self.supervisor is None:
+            return warning_fault(self.twin, k * self.dt)
+        axis, value = self.arrays["trip"]
+        return self.supervisor.fault(k, status, int(axis), float(value))
+
+    def recorded(self, k: int) -> dict[str, np.ndarray]:
+        """The first ``k`` ticks' measurements (k, 6), forces (k, 3), yaw and base (k,)."""
+        a = self.arrays
+        return {"meas": a["meas"][:k], "force": a["force"][:k], "yaw": a["yaw"][:k],
+                "base": a["base"][:k]}
+
+    def close(self) -> None:
+        """Takes the context's address out of the twin's data."""
+        self.twin.data.userdata.view(np.int64)[0] = 0
+
+
+def _plain(twin: GantryTwin) -> tuple[Any, np.ndarray, np.ndarray]:
+    """``physics_steps`` without a friction law: mj_step alone."""
+    module = kernels()
+    functions = np.array([mujoco_function("mj_getState"), mujoco_function("mj_step")],
+                         dtype=np.intp)
+    pointers = np.array([twin.model._address, twin.data._address, 0, 0, 0, 0], dtype=np.intp)
+    return module.physics_steps, functions, pointers  # type: ignore[union-attr]
+
+
+def _physics_ready(twin: GantryTwin) -> bool:
+    friction = twin.friction
+    if friction is None or (isinstance(friction, IdealCoulomb) and friction.free_running):
+        return kernels() is not None
+    return isinstance(friction, IdealCoulomb) and friction.compiled
+
+
+def plan(twin: GantryTwin, controller: Controller, reference: Reference,
+         per_tick: bool, supervisor: Supervisor | None, dt: float, substeps: int
+         ) -> NativeRun | None:
+    """The native run of ``controller`` on ``twin`` along ``reference``, or None
+    where the Python loop must run it (``per_tick``: realism or an injection acts at
+    every tick or stage)."""
+    native = getattr(controller, "native", None)
+    law = native() if callable(native) else None
+    if (not COMPILED or not isinstance(law, NativeLaw) or per_tick or python_hook_installed()
+            or twin.model.nuserdata < 1 or not _physics_ready(twin)):
+        return None
+    try:
+        from . import native_control
+    except Exception as error:  # numba or LLVM failing: the Python loop runs it
+        _say_once(error)
+        return None
+    if not native_control.available() or law.law not in native_control.LAWS:
+        return None
+    run = _build(twin, law, reference.row_array(), supervisor, dt, substeps, native_control)
+    callback = native_control.control_callback
+    if not native_compiles(lambda: callback.ctypes):
+        run.close()
+        return None
+    run.callback = callback.ctypes
+    return run
+
+
+def _build(twin: GantryTwin, law: NativeLaw, rows: np.ndarray,
+           supervisor: Supervisor | None, dt: float, substeps: int, nc: Any) -> NativeRun:
+    n, data = len(rows), twin.data
+    start = twin.encoder_slice.start or 0
+    arrays = {"rows": np.ascontiguousarray(rows, dtype=np.float64).reshape(n, 9),
+              "meas": np.zeros((n, 6)), "force": np.zeros((n, 3)), "yaw": np.zeros(n),
+              "base": np.zeros(n), "trip": np.zeros(2),
+              "bounds": supervisor.bounds if supervisor is not None else np.zeros(9),
+              "counts": supervisor.counts if supervisor is not None else np.zeros(6)}
+    warnings = data.warning.number
+    words = {"ticks": n, "law": nc.LAWS.index(law.law), "loops": len(law.gains),
+             "supervised": int(supervisor is not None),
+             "encoders": data.sensordata.ctypes.data + 8 * start, "ctrl": data.ctrl.ctypes.data,
+             "qpos": data.qpos.ctypes.data, "yaw_index": twin.yaw_index,
+             "base_index": -1 if twin.base_index is None else twin.base_index,
+             "warnings": warnings.ctypes.data,
+             "warning_stride": warnings.strides[0] // 4, "warning_count": len(warnings),
+             "coefficients": law.coefficients.ctypes.data,
+             "coefficient_count": len(law.coefficients), "gains": law.gains.ctypes.data,
+             "state": law.state.ctypes.data,
+             **{name: a.ctypes.data for name, a in arrays.items() if name != "rows"},
+             "rows": arrays["rows"].ctypes.data}
+    context = np.zeros(len(nc.CONTROL), dtype=np.int64)
+    for name, value in words.items():
+        context[nc.CONTROL.index(name)] = value
+    context[SUBSTEPS] = substeps
+    arrays["law"] = law.coefficients  # the controller's own arrays, alive while the run is
+    data.userdata.view(np.int64)[0] = context.ctypes.data
+    return NativeRun(twin, None, context, arrays, supervisor, dt, substeps)
+
+
+def _say_once(error: Exception) -> None:
+    if not _SAID:
+        _SAID.append(True)
+        print(f"gantry-twin: cannot compile the native control loop ({type(error).__name__}); "
+              "the loop runs in Python", file=sys.stderr)
+
+
+_SAID: list[bool] = []
