@@ -13,7 +13,11 @@ import numpy as np
 import pytest
 
 from gantry_twin.controllers import BASELINE, CANDIDATE, CONTROLLERS, make_controller
+from gantry_twin.models.phenomena import Drive, Encoder
+from gantry_twin.models.realism import Realism
 from gantry_twin.twin import native_run
+from gantry_twin.twin.app.bench import UserPD
+from gantry_twin.twin.injection import INJECTIONS, Injection
 from gantry_twin.twin.machine import GantryTwin
 from gantry_twin.twin.runner import Recording, simulate
 from gantry_twin.twin.scenarios import get_scenario
@@ -164,3 +168,53 @@ def test_the_native_loop_is_not_taken_where_it_cannot_be_the_same() -> None:
     finally:
         mujoco.set_mjcb_passive(None)
     assert native_run.plan(twin, built, reference, False, None, 1e-4, 1) is not None
+
+
+def _python_and_native(make: Any, realism: Realism | None = None,
+                       injection: Injection | None = None) -> tuple[Recording, Recording]:
+    recordings = []
+    for native in (False, True):
+        twin = GantryTwin(realism=realism, seed=3) if realism else GantryTwin()
+        recordings.append(simulate(twin, make(twin), get_scenario("p2p-sync").reference(1e4),
+                                   limits=DEFAULT_LIMITS, injection=injection, native=native))
+    return recordings[0], recordings[1]
+
+
+def _user(twin: GantryTwin) -> UserPD:
+    return UserPD(twin.params, 1e-4)
+
+
+def _baseline(twin: GantryTwin) -> Any:
+    return make_controller(BASELINE, twin.params, 1e-4, twin.force_limits)
+
+
+@pytest.mark.parametrize(("make", "realism"), [
+    (_user, None), (_baseline, Realism(encoder=Encoder())),
+    (_user, Realism(encoder=Encoder(), drive=Drive()))])
+def test_a_python_tick_in_the_native_callback_is_the_python_hooks(make: Any,
+                                                                   realism: Realism | None
+                                                                   ) -> None:
+    """A user's controller, realism that reads and delays in the tick: the tick stays
+    Python, called from the native callback over the compiled physics, to the last bit."""
+    twin = GantryTwin(realism=realism, seed=3) if realism else GantryTwin()
+    assert native_run.plan_python(twin, lambda: None, 1e-4, 1) is not None
+    _assert_same(*_python_and_native(make, realism))
+
+
+@pytest.mark.parametrize("name", ["x2-decoupled", "nan-force", "y-overload", "divergence"])
+def test_an_injected_fault_ends_the_native_run_as_the_python_one(name: str) -> None:
+    python, native = _python_and_native(_baseline, injection=Injection(name, 0.1))
+    _assert_same(python, native)
+    assert native.fault is not None and native.fault.name == INJECTIONS[name].expected
+
+
+def test_what_a_python_tick_raises_ends_the_run_as_in_the_python_hook() -> None:
+    class Failing(UserPD):
+        def update(self, ref: Any, meas: Any) -> tuple[float, ...]:
+            if ref[0] > -0.19:
+                raise ZeroDivisionError("the user's bug")
+            return super().update(ref, meas)
+
+    python, native = _python_and_native(lambda twin: Failing(twin.params, 1e-4))
+    _assert_same(python, native)
+    assert native.fault is not None and "the user's bug" in native.fault.reason

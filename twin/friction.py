@@ -43,7 +43,7 @@ from .native_mujoco import (
     python_hook_installed,
 )
 
-__all__ = ["FRICTION_MODES", "JOINTS", "STICK_EQUALITIES", "IdealCoulomb"]
+__all__ = ["FRICTION_MODES", "JOINTS", "NO_TICKS", "STICK_EQUALITIES", "IdealCoulomb"]
 
 JOINTS = ("x1", "x2", "y")
 """The three driven joints, in actuator order."""
@@ -188,12 +188,12 @@ class IdealCoulomb:
         ``mj_step`` cannot carry a Python exception); the events themselves are resolved
         here in Python either way, so the result is the same to the last bit.
         """
-        native = self._native() if self._factor is None and len(self._free) < 3 else None
-        if native is None or python_hook_installed():
+        if self._factor is not None or len(self._free) == 3 or python_hook_installed() or (
+                self._native() is None):
             for _ in range(nstep):
                 self.step()
             return
-        self.native_steps(nstep, _NO_TICKS)
+        self.native_steps(nstep, NO_TICKS)
 
     def native_steps(self, nstep: int, context: np.ndarray) -> int:
         """``nstep`` steps through the compiled kernel (``compiled`` must be True), the
@@ -224,8 +224,10 @@ class IdealCoulomb:
 
     def _native(self) -> tuple[Callable[..., int], np.ndarray, np.ndarray] | None:
         if self._compiled is None:
-            self._compiled = False
             module, offset = kernels(), field_offset("efc_force")
+            if python_hook_installed():
+                return None  # the offset was not searched for: next time
+            self._compiled = False
             if module is not None and offset is not None:
                 data = self._data
                 functions = np.array([mujoco_function("mj_getState"),
@@ -235,7 +237,7 @@ class IdealCoulomb:
                                      data._address + offset], dtype=np.intp)
                 kernel = module.physics_steps
                 if native_compiles(lambda: kernel(functions, pointers, 0, self._sliding_array,
-                                                  self._checks_array, _NO_TICKS)):  # no step
+                                                  self._checks_array, NO_TICKS)):  # no step
                     self._compiled = (kernel, functions, pointers)
         return self._compiled or None
 
@@ -371,7 +373,7 @@ class IdealCoulomb:
                                       dtype=float).reshape(-1, 2)
 
 
-_NO_TICKS = np.zeros(len(CONTEXT), dtype=np.int64)
+NO_TICKS = np.zeros(len(CONTEXT), dtype=np.int64)
 """A native context with no control tick."""
 
 

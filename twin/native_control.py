@@ -1,4 +1,5 @@
-"""The built-in controllers' tick as MuJoCo's native control callback (numba ``cfunc``).
+"""The control tick in MuJoCo's native control callback (numba ``cfunc``): a built-in
+controller's compiled, or the Python tick called from there.
 
 MuJoCo hands its control callback the model and the data only, so the run's context
 (an int64 array of counters and addresses, ``CONTROL``) is reached through
@@ -6,7 +7,9 @@ MuJoCo hands its control callback the model and the data only, so the run's cont
 ``physics_steps`` has marked it due (the first stage of the tick's first step, as the
 Python runner's armed hook does) and costs a load and a test at every other stage.
 
-The tick is the Python runner's: encoders read, the flat law (``controllers.flat``),
+A Python tick (a user's controller, realism that reads or delays in the tick) is called
+through a ctypes function pointer, guarded so that nothing raises into MuJoCo. The
+compiled tick is the Python runner's: encoders read, the flat law (``controllers.flat``),
 the recording write, MuJoCo's warnings, the supervision (``supervision.supervise``),
 the forces held. A fault stops nothing in C: it zeroes the commands, says why in the
 context's status, and ``physics_steps`` returns to Python after the step.
@@ -24,19 +27,26 @@ import numpy as np
 from numba import types
 
 from gantry_twin.controllers.flat import LAWS, flat_law
-from gantry_twin.twin.native_kernels import _doubles, _int32s, _int64s, _load_address
+from gantry_twin.twin.native_kernels import (
+    _call_void,
+    _doubles,
+    _int32s,
+    _int64s,
+    _load_address,
+)
 from gantry_twin.twin.supervision import supervise
 
 from .native_mujoco import CONTEXT, PENDING, STATUS, field_offset
 
-__all__ = ["CONTROL", "WARNING", "available", "control_callback"]
+__all__ = ["CONTROL", "PYTHON", "RAISED", "WARNING", "available", "control_callback"]
 
-CONTROL = (*CONTEXT, "tick", "ticks", "law", "loops", "supervised", "encoders", "ctrl", "qpos",
-           "yaw_index", "base_index", "warnings", "warning_stride", "warning_count",
+CONTROL = (*CONTEXT, "tick", "ticks", "law", "python_tick", "loops", "supervised", "encoders",
+           "ctrl", "qpos", "yaw_index", "base_index", "warnings", "warning_stride", "warning_count",
            "coefficients", "coefficient_count", "gains", "state", "rows", "meas", "force",
            "yaw", "base", "bounds", "counts", "trip")
 """The native run's int64 context: ``native_mujoco.CONTEXT``, the next tick and the
-ticks planned, the law's index in ``controllers.flat.LAWS`` and its loops, 1 when
+ticks planned, the law's index in ``controllers.flat.LAWS`` (``PYTHON``: the tick is
+the Python one, a C function of no argument at ``python_tick``) and its loops, 1 when
 supervised, then
 addresses (float64 unless said): the encoders' six readings in sensordata, ctrl, qpos,
 the yaw's and base's qpos index (-1: none), mjData's warning counters (int32, their
@@ -47,7 +57,7 @@ counts, and the trip's (axis, value)."""
 _C = {name: i for i, name in enumerate(CONTROL)}
 assert _C["tick"] == len(CONTEXT)  # native_run.TICK
 _TICK, _TICKS, _LAW, _SUPERVISED = _C["tick"], _C["ticks"], _C["law"], _C["supervised"]
-_NLOOPS = _C["loops"]
+_NLOOPS, _PYTHON_TICK = _C["loops"], _C["python_tick"]
 _ENCODERS, _CTRL, _QPOS, _YAW, _BASE = (_C["encoders"], _C["ctrl"], _C["qpos"],
                                         _C["yaw_index"], _C["base_index"])
 _WARNINGS, _WSTRIDE, _WCOUNT = _C["warnings"], _C["warning_stride"], _C["warning_count"]
@@ -57,8 +67,11 @@ _ROWS, _MEAS, _FORCE, _YAW_OUT, _BASE_OUT = (_C["rows"], _C["meas"], _C["force"]
                                              _C["base"])
 _BOUNDS, _COUNTS, _TRIP = _C["bounds"], _C["counts"], _C["trip"]
 
-WARNING = 7
-"""The status of a tick that found a MuJoCo warning raised (1-6: ``supervision.TRIPS``)."""
+WARNING, RAISED = 7, 8
+"""The status of a tick that found a MuJoCo warning raised (1-6: ``supervision.TRIPS``),
+and of a Python tick that raised (what it raised is the runner's to raise again)."""
+PYTHON = -1
+"""The ``law`` of a run whose tick is Python's (a user's controller, realism in the tick)."""
 USERDATA_OFFSET = 160800
 """Byte offset of mjData's ``userdata`` pointer in MuJoCo 4.0.1 (``available`` checks it)."""
 
@@ -112,7 +125,10 @@ def control_callback(model: int, data: int) -> None:  # pragma: no cover (compil
     context = numba.carray(_int64s(_int64s(userdata)[0]), len(CONTROL))
     if context[PENDING]:
         context[PENDING] = 0
-        control_tick(context)
+        if context[_LAW] == PYTHON:
+            _call_void(context[_PYTHON_TICK])
+        else:
+            control_tick(context)
 
 
 def available() -> bool:

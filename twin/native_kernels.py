@@ -65,6 +65,16 @@ def _call_model_data(typingctx, function, model, data):  # type: ignore[no-untyp
 
 
 @intrinsic
+def _call_void(typingctx, function):  # type: ignore[no-untyped-def]
+    """``function()``: a C function of no argument (a ctypes callback into Python)."""
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        kind = ir.FunctionType(ir.VoidType(), [])
+        builder.call(builder.inttoptr(args[0], kind.as_pointer()), [])
+        return context.get_dummy_value()
+    return types.void(types.intp), codegen
+
+
+@intrinsic
 def _call_get_state(typingctx, function, model, data, state, spec):  # type: ignore[no-untyped-def]
     """``mj_getState(m, d, state, spec)``."""
     def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]

@@ -102,7 +102,10 @@ _PROBE = """<mujoco><size nuserdata="1"/><worldbody>
 
 def field_offset(field: str) -> int | None:
     """Byte offset in mjData of the pointer to arena array ``field`` (``efc_force``), or
-    None where it cannot be found unambiguously (the caller then stays in Python)."""
+    None where it cannot be found unambiguously (the caller then stays in Python) or
+    not now: the search steps a probe model, which a Python callback would see."""
+    if python_hook_installed():
+        return None
     return _offset(field, _PROBE)
 
 

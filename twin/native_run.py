@@ -1,18 +1,23 @@
-"""The closed loop of a built-in controller run natively: physics, tick and recording in C.
+"""The closed loop run natively: physics and friction law compiled, the tick in the
+native control callback, compiled for a built-in controller, Python's for the rest.
 
-:func:`plan` decides: the controller has a flat law (``controllers.flat``), the twin's
-realism adds nothing per tick (no encoder noise, no drive, no forces at every stage, no
-injected fault), the friction law is the exact one with its compiled step (or none),
-and numba compiles. Then :class:`NativeRun` steps a chunk of ticks in one call
+:func:`plan` decides for the compiled tick: the controller has a flat law
+(``controllers.flat``) and the twin's realism and the injection add nothing in the tick
+(no encoder noise, no drive, no injected fault). :func:`plan_python` for the Python tick
+(a user's controller, realism in the tick). Both need no forces at every integrator
+stage (the runner's Python hook applies those), the exact friction law with its compiled
+step (or none), and numba. Then :class:`NativeRun` steps a chunk of ticks in one call
 (``native_kernels.physics_steps``) with ``native_control.control_callback`` installed,
-and raises the runner's :class:`~gantry_twin.twin.supervision.Trip` for a fault, so a
-native run ends the way a Python one does; the Python loop runs everything else.
+and raises the runner's :class:`~gantry_twin.twin.supervision.Trip` for a fault (or
+what the Python tick raised), so a native run ends the way the Python loop's does.
 """
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import sys
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -35,7 +40,7 @@ from .native_mujoco import (
 )
 from .supervision import Fault, Supervisor, Trip, warning_fault
 
-__all__ = ["TICK", "NativeRun", "plan"]
+__all__ = ["TICK", "NativeRun", "plan", "plan_python"]
 
 _EMPTY = np.zeros((0, 2))
 TICK = len(CONTEXT)
@@ -54,10 +59,15 @@ class NativeRun:
     supervisor: Supervisor | None
     dt: float
     substeps: int
+    python: Any = None
+    """The Python tick's guarded ctypes function (None: the compiled tick runs)."""
+    raised: list[BaseException] = dataclasses.field(default_factory=list)
+    """What the Python tick raised, for the runner to raise again."""
 
     def step(self, ticks: int, done: list[int]) -> None:
         """Advances ``ticks`` control periods; ``done[0]`` the ticks recorded. Raises
-        :class:`Trip` for a tick's fault or a signal received."""
+        :class:`Trip` for a tick's fault or a signal received, or what a Python tick
+        raised."""
         context, steps = self.context, ticks * self.substeps
         friction = self.twin.friction
         if isinstance(friction, IdealCoulomb) and friction.compiled:
@@ -65,6 +75,10 @@ class NativeRun:
         else:
             kernel, functions, pointers = _plain(self.twin)
             kernel(functions, pointers, steps, _EMPTY, _EMPTY, context)
+        if self.python is not None:  # the Python tick counts, records and checks itself
+            if self.raised:
+                raise self.raised[0]
+            return
         k = done[0] = int(context[TICK])
         if context[STATUS]:
             raise Trip(self._fault(int(context[STATUS]), k - 1))
@@ -108,31 +122,78 @@ def _physics_ready(twin: GantryTwin) -> bool:
     return isinstance(friction, IdealCoulomb) and friction.compiled
 
 
-def plan(twin: GantryTwin, controller: Controller, reference: Reference,
-         per_tick: bool, supervisor: Supervisor | None, dt: float, substeps: int
-         ) -> NativeRun | None:
-    """The native run of ``controller`` on ``twin`` along ``reference``, or None
-    where the Python loop must run it (``per_tick``: realism or an injection acts at
-    every tick or stage)."""
-    native = getattr(controller, "native", None)
-    law = native() if callable(native) else None
-    if (not COMPILED or not isinstance(law, NativeLaw) or per_tick or python_hook_installed()
-            or twin.model.nuserdata < 1 or not _physics_ready(twin)):
+def _native_control(twin: GantryTwin) -> Any:
+    """``twin.native_control`` where a native run can step ``twin``, else None."""
+    if (not COMPILED or python_hook_installed() or twin.model.nuserdata < 1
+            or not _physics_ready(twin)):
         return None
     try:
         from . import native_control
     except Exception as error:  # numba or LLVM failing: the Python loop runs it
         _say_once(error)
         return None
-    if not native_control.available() or law.law not in native_control.LAWS:
-        return None
-    run = _build(twin, law, reference.row_array(), supervisor, dt, substeps, native_control)
+    return native_control if native_control.available() else None
+
+
+def _install(run: NativeRun, native_control: Any) -> NativeRun | None:
     callback = native_control.control_callback
     if not native_compiles(lambda: callback.ctypes):
         run.close()
         return None
     run.callback = callback.ctypes
     return run
+
+
+def plan(twin: GantryTwin, controller: Controller, reference: Reference,
+         per_tick: bool, supervisor: Supervisor | None, dt: float, substeps: int
+         ) -> NativeRun | None:
+    """The native run of ``controller`` on ``twin`` along ``reference``, or None
+    where the compiled tick cannot run it (``per_tick``: realism or an injection acts
+    in the tick)."""
+    native = getattr(controller, "native", None)
+    law = native() if callable(native) else None
+    if not isinstance(law, NativeLaw) or per_tick:
+        return None
+    native_control = _native_control(twin)
+    if native_control is None or law.law not in native_control.LAWS:
+        return None
+    run = _build(twin, law, reference.row_array(), supervisor, dt, substeps, native_control)
+    return _install(run, native_control)
+
+
+_TICK_FUNCTION = ctypes.CFUNCTYPE(None)
+
+
+def plan_python(twin: GantryTwin, tick: Callable[[], None], dt: float, substeps: int
+                ) -> NativeRun | None:
+    """A native run whose tick is ``tick``, Python's, called from the native control
+    callback once per control period; None where it cannot be (the Python hook runs).
+
+    ``tick`` is guarded: whatever it raises is kept (the run's ``raised``), the motors
+    are stopped and the step ends; nothing raises into MuJoCo.
+    """
+    native_control = _native_control(twin)
+    if native_control is None:
+        return None
+    context = np.zeros(len(native_control.CONTROL), dtype=np.int64)
+    run = NativeRun(twin, None, context, {}, None, dt, substeps)
+    ctrl = twin.data.ctrl
+
+    def guarded() -> None:
+        try:
+            tick()
+        except BaseException as error:
+            run.raised.append(error)
+            ctrl[:] = 0.0
+            context[STATUS] = native_control.RAISED
+
+    run.python = _TICK_FUNCTION(guarded)
+    context[native_control.CONTROL.index("law")] = native_control.PYTHON
+    context[native_control.CONTROL.index("python_tick")] = ctypes.cast(
+        run.python, ctypes.c_void_p).value
+    context[SUBSTEPS] = substeps
+    twin.data.userdata.view(np.int64)[0] = context.ctypes.data
+    return _install(run, native_control)
 
 
 def _build(twin: GantryTwin, law: NativeLaw, rows: np.ndarray,

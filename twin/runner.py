@@ -171,12 +171,11 @@ class _Loop:
         return any(f is not None for f in (self.read, self.corrupt, self.delay, self.stage))
 
 
-def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
-                   buffers: dict[str, list[Any]], done: list[int]
-                   ) -> Callable[[mujoco.MjModel, mujoco.MjData], None]:
-    """The per-step hook: cheap on non-tick calls, no array allocation on ticks."""
+def _make_tick(twin: GantryTwin, loop: _Loop, dt: float, buffers: dict[str, list[Any]],
+               done: list[int], encoders: Callable[[], list[float]]) -> Callable[[], None]:
+    """The tick: ``encoders`` read, the controller called, its forces held; no array
+    allocation."""
     data = twin.data
-    encoders = data.sensordata[twin.encoder_slice]  # views, made once
     ctrl, qpos, warnings = data.ctrl, data.qpos, data.warning.number
     yaw_index, base_index = twin.yaw_index, twin.base_index
     # Flat Python lists: a slice assignment costs a third of a numpy row write.
@@ -184,13 +183,12 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
     yaw_buf, base_buf = buffers["yaw"], buffers["base"]
     rows, update, read, corrupt = loop.rows, loop.update, loop.read, loop.corrupt
     check, delay = loop.check, loop.delay
-    period = _CALLS_PER_STEP.get(int(twin.model.opt.integrator), 1) * substeps
     make_meas = Meas._make
     signals = interrupt.RECEIVED  # read every tick: empty until SIGINT or SIGTERM
 
     def tick() -> None:
         k = done[0]
-        values = encoders.tolist()
+        values = encoders()
         if read is not None:
             values = read(k, values)
         meas_buf[6 * k:6 * k + 6] = values
@@ -218,7 +216,7 @@ def _make_callback(twin: GantryTwin, loop: _Loop, substeps: int, dt: float,
             raise
         ctrl[:] = force if delay is None else delay(force)
 
-    return _countdown(tick, period, loop.stage, twin.friction)
+    return tick
 
 
 def _countdown(tick: Callable[[], None], period: int, stage: Callable[[], None] | None,
@@ -335,27 +333,33 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     if forces is not None:
         forces.reset()
     twin.reset(*reference.position[0])
-    native = native_run.plan(twin, controller, reference, loop.per_tick or injection is not None,
-                             loop.supervisor, dt, substeps) if native else None
-    if native is None:
+    compiled = native_run.plan(twin, controller, reference, loop.per_tick or injection is not None,
+                               loop.supervisor, dt, substeps) if native else None
+    if compiled is None:
         _python_rows(loop, reference, injection, dt)
-    callback = _make_callback(twin, loop, substeps, dt, buffers, done)
+    encoders = twin.data.sensordata[twin.encoder_slice].tolist  # a view's, made once
+    tick = _make_tick(twin, loop, dt, buffers, done, encoders)
+    callback = _countdown(tick, _CALLS_PER_STEP.get(int(twin.model.opt.integrator), 1) * substeps,
+                          loop.stage, twin.friction)
     armed = loop.stage is None
+    if compiled is None and native and armed:
+        compiled = native_run.plan_python(twin, tick, dt, substeps)
+    hook = compiled.callback if compiled is not None else callback
     fault = None
     data = twin.data
     limit = interrupt.tick_timeout_s()
     watch = contextlib.nullcontext() if limit is None else interrupt.watching(
         interrupt.stall_probe(done, limit, lambda k: f"tick {k} at t = {k * dt:.4f} s"))
-    with _installed(callback if native is None else native.callback), watch:
+    with _installed(hook), watch:
         try:
             controller.reset()
             while done[0] < n:
                 ticks = min(chunk_ticks, n - done[0])
                 with twin.physics.check_invalid_state():
-                    if native is None:
-                        _step_ticks(twin, callback, armed, substeps, ticks)
+                    if compiled is not None:
+                        compiled.step(ticks, done)
                     else:
-                        native.step(ticks, done)
+                        _step_ticks(twin, callback, armed, substeps, ticks)
         except Trip as trip:
             fault = trip.fault
         except ControllerOutputError as error:
@@ -373,15 +377,15 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
         except Exception as error:
             fault = Fault(f"controller {type(error).__name__}: {error}", _last_tick(done, dt))
         finally:
-            if native is not None:
-                native.close()
+            if compiled is not None:
+                compiled.close()
     if forces is not None:
         forces.reset()
         data.qfrc_applied[:] = 0.0
     k = done[0]
-    if native is not None:
-        done[0] = k = int(native.context[native_run.TICK])
-        recorded = native.recorded(k)
+    if compiled is not None and compiled.python is None:
+        done[0] = k = int(compiled.context[native_run.TICK])
+        recorded = compiled.recorded(k)
     else:
         recorded = {"meas": np.array(buffers["meas"][:6 * k], dtype=float).reshape(k, 6),
                     "force": np.array(buffers["force"][:3 * k], dtype=float).reshape(k, 3),
