@@ -9,12 +9,21 @@ over [t_k, t_k+1). Row k of a :class:`Recording` holds exactly these.
 at a time per process; the hook is always removed, also on exceptions.
 
 MuJoCo calls the hook at every integrator stage (four times a step with RK4)
-and the friction law's replays call it again. Unless a phenomenon acts at
-every stage (realism's detent and friction forces, an injected force), the
-hook is armed once per tick: the runner installs it before the tick's first
-step, it runs the tick at that step's first stage and takes itself out, and
-the other stages of the tick pay nothing (each entry into a Python hook costs
-about 1.3 us).
+and the friction law's replays call it again; the tick runs once, at the first
+stage of the tick's first step. Three loops, one timing, the same recording to
+the last bit (``tests/test_native.py``), chosen per run (``Recording.loop``):
+
+- ``compiled``: a built-in controller's flat law (``controllers.flat``) and the
+  whole tick (encoders, recording, supervision, MuJoCo's warnings) in a native
+  hook (``twin.native_control``), over physics and the friction law stepped in
+  compiled code (``twin.native_run``): nothing enters Python between chunks;
+- ``native``: the same native hook and compiled physics, the tick Python's (a
+  user's controller, realism that reads or delays in the tick, an injection),
+  called from the native hook through a guarded ctypes function, once per tick;
+- ``python``: a Python hook, where a phenomenon acts at every stage (realism's
+  detent and friction forces, an injected force) or numba cannot compile; it
+  is armed per tick when no stage needs it (installed before the tick's first
+  step, it ticks and takes itself out).
 """
 
 from __future__ import annotations
@@ -74,6 +83,9 @@ class Recording:
       base: displacement of the base along X at t_k (true state), m, (n,);
         zero without the realism base mode.
       seed: the twin's noise seed, or None.
+      loop: how the loop ran: ``compiled`` (the built-in law's native tick),
+        ``native`` (the Python tick called from the native callback over compiled
+        physics) or ``python`` (the Python hook: forces at every stage, no numba).
     """
 
     reference: Reference
@@ -85,6 +97,7 @@ class Recording:
     fault: Fault | None = None
     base: np.ndarray | None = None
     seed: int | None = None
+    loop: str = "python"
 
     @property
     def ticks(self) -> int:
@@ -394,7 +407,9 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     meas = recorded["meas"]
     return Recording(reference=reference, time=reference.time[:k], position=meas[:, :3],
                      velocity=meas[:, 3:], force=recorded["force"], yaw=recorded["yaw"],
-                     fault=fault, base=recorded["base"], seed=twin.seed)
+                     fault=fault, base=recorded["base"], seed=twin.seed,
+                     loop="python" if compiled is None else (
+                         "native" if compiled.python is not None else "compiled"))
 
 
 def _last_tick(done: list[int], dt: float) -> float:

@@ -8,17 +8,19 @@ p2p-sync run:
   frictionloss zeroed, every axis sliding, no callback), stepped in C;
 - the same model stepped by the exact friction law (``twin.step``), no
   controller: what the stick-slip law costs by itself;
-- the closed loop with its recording for every registered controller, and
-  for a controller written as a user writes one (plain Python, the README's
-  PD), on the twin;
+- the closed loop with its recording for every registered controller (the
+  compiled tick), and for a controller written as a user writes one (plain
+  Python, the README's PD: the Python tick over compiled physics), on the twin;
 - the ``--controller`` loop on the soft-friction twin (MuJoCo's frictionloss,
   the twin before exact friction);
-- the native timer's compile time, cold (empty numba cache) and cached, each
-  in a fresh interpreter.
+- the native loop's compile time (the laws, the callback, the friction step, the
+  timer: ``first_native_runs``), cold (empty numba cache) and cached, each in a
+  fresh interpreter.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import platform
@@ -99,14 +101,15 @@ def _friction_step_time(twin: GantryTwin, steps: int) -> float:
 
 
 def _closed_loop_step_time(twin: GantryTwin, rate_hz: float, controller: Controller
-                           ) -> tuple[float, int]:
-    """Seconds per mj_step of a p2p-sync run with controller and recording."""
+                           ) -> tuple[float, int, str]:
+    """Seconds per mj_step of a p2p-sync run with controller and recording, the steps,
+    and how the loop ran (``Recording.loop``)."""
     reference = get_scenario("p2p-sync").reference(rate_hz)
     start = time.process_time()
     recording = simulate(twin, controller, reference, control_rate_hz=rate_hz)
     elapsed = time.process_time() - start
     steps = recording.ticks * round(1.0 / rate_hz / twin.model.opt.timestep)
-    return elapsed / steps, steps
+    return elapsed / steps, steps, recording.loop
 
 
 def _recording_overhead(rate_hz: float, controller_name: str, repeats: int) -> dict[str, float]:
@@ -128,13 +131,36 @@ def _recording_overhead(rate_hz: float, controller_name: str, repeats: int) -> d
     return {"headless_run_s": run, "recording_s": write, "recording_overhead": write / run}
 
 
-_COMPILE_PROBE = ("import time; t = time.process_time(); "
-                  "from gantry_twin.twin import native; ok = native.install_zero_timer(); "
-                  "print(time.process_time() - t if ok else 'nan')")
+_COMPILE_PROBE = ("from gantry_twin.twin.app.bench import first_native_runs; "
+                  "print(first_native_runs())")
+
+
+def first_native_runs() -> float:
+    """Seconds a few ticks of the baseline, the candidate and the README's PD take in a
+    fresh interpreter more than the same runs again: what numba's compiling (or reading
+    its cache) costs before a first run (the laws compile lazily, at their first call);
+    NaN unless all three ran natively."""
+    from gantry_twin.controllers import CANDIDATE
+
+    twin = GantryTwin()
+    reference = get_scenario("p2p-sync").reference(DEFAULT_CONTROL_RATE_HZ)
+    reference = dataclasses.replace(reference, time=reference.time[:20],
+                                    position=reference.position[:20],
+                                    velocity=reference.velocity[:20],
+                                    acceleration=reference.acceleration[:20])
+    dt = 1.0 / DEFAULT_CONTROL_RATE_HZ
+    laws = [make_controller(name, twin.params, dt, twin.force_limits)
+            for name in (BASELINE, CANDIDATE)] + [UserPD(twin.params, dt)]
+    seconds = []
+    for _ in range(2):
+        start = time.process_time()
+        loops = [simulate(twin, law, reference).loop for law in laws]
+        seconds.append(time.process_time() - start)
+    return seconds[0] - seconds[1] if "python" not in loops else math.nan
 
 
 def _compile_times() -> dict[str, float]:
-    """Seconds to get the native timer in a fresh interpreter: empty cache, then cached."""
+    """``first_native_runs`` in a fresh interpreter: empty numba cache, then cached."""
     out = {}
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
@@ -165,11 +191,12 @@ def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ
         laws[controller] = make_controller(controller, twin.params, dt, twin.force_limits)
     soft_law = make_controller(controller, soft.params, dt, soft.force_limits)
     loops = dict.fromkeys(laws, math.inf)
+    paths = dict.fromkeys(laws, "")
     bare = friction = soft_closed = math.inf
     steps = 0
     for _ in range(repeats):  # interleaved, so a slow spell of the machine hits all
         for name, law in laws.items():
-            seconds, steps = _closed_loop_step_time(twin, control_rate_hz, law)
+            seconds, steps, paths[name] = _closed_loop_step_time(twin, control_rate_hz, law)
             loops[name] = min(loops[name], seconds)
         soft_closed = min(soft_closed, _closed_loop_step_time(soft, control_rate_hz,
                                                               soft_law)[0])
@@ -185,8 +212,8 @@ def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ
         "friction_law_ratio": friction / bare,
         "closed_loop_step_us": US(closed),
         "ratio": closed / bare,
-        "loops": {name: {"step_us": US(s), "ratio": s / bare, "realtime_factor": timestep / s}
-                  for name, s in loops.items()},
+        "loops": {name: {"step_us": US(s), "ratio": s / bare, "realtime_factor": timestep / s,
+                         "loop": paths[name]} for name, s in loops.items()},
         "soft_friction_closed_loop_step_us": US(soft_closed),
         "ideal_friction_cost": closed / soft_closed,
         "realtime_factor": timestep / closed,

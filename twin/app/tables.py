@@ -229,14 +229,14 @@ def print_bench(result: dict[str, Any]) -> None:
          f"{result['friction_law_step_us']:.2f} us/step ({result['friction_law_ratio']:.2f}x)"),
     ]
     for name, loop in result["loops"].items():
-        rows.append((f"closed loop + recording, {name}",
+        rows.append((f"closed loop + recording, {name} ({loop['loop']})",
                      f"{loop['step_us']:.2f} us/step, {loop['ratio']:.2f}x, "
                      f"{loop['realtime_factor']:.1f}x real time"))
     rows += [
         (f"{result['controller']}, MuJoCo's soft frictionloss (the previous twin)",
          f"{result['soft_friction_closed_loop_step_us']:.2f} us/step"),
         ("ideal friction against soft", f"{result['ideal_friction_cost']:.2f}x"),
-        ("native timer compiled, cold / cached",
+        ("native loop compiled, cold / cached",
          f"{result['compile_cold_s']:.2f} s / {result['compile_cached_s']:.2f} s"),
         ("steps per measurement", f"{result['steps']}, best of {result['repeats']}"),
         ("headless p2p-sync run", f"{MS(result['headless_run_s']):.1f} ms"),
