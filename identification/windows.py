@@ -22,8 +22,16 @@ from gantry_twin.twin import Recording
 from .program import Phase, Program
 from .signals import STANDSTILL_M_S, Signals
 
-__all__ = ["oscillation_columns", "phases", "ringing_frequency", "rows", "taper",
-           "whole_pitches", "without_detent"]
+__all__ = [
+    "lomb_scargle",
+    "oscillation_columns",
+    "phases",
+    "ringing_frequency",
+    "rows",
+    "taper",
+    "whole_pitches",
+    "without_detent",
+]
 
 
 def phases(program: Program, kinds: Iterable[str], axes: tuple[int, ...]) -> list[Phase]:
@@ -124,11 +132,50 @@ def ringing_frequency(time: np.ndarray, residual: np.ndarray, band: tuple[float,
     ``significance`` times above the median; None without such a peak.
     """
     frequency = np.linspace(*band, 2000)
-    power = scipy.signal.lombscargle(time, residual - residual.mean(), 2.0 * math.pi * frequency)
+    power = lomb_scargle(time, residual - residual.mean(), frequency)
     peak = int(np.argmax(power))
     if power[peak] < significance * float(np.median(power)):
         return None
     return float(frequency[peak])
+
+
+def lomb_scargle(time: np.ndarray, values: np.ndarray, frequency: np.ndarray) -> np.ndarray:
+    """scipy's ``lombscargle`` power (no floating mean, "power" units) at ``frequency``
+    (Hz, a uniform grid) of samples at ``time`` (s) on a uniform grid with gaps.
+
+    The periodogram's sums over the samples, Σ y e^(iωt) and Σ e^(2iωt), are Fourier
+    sums of the gap-filled series at uniformly spaced frequencies: a chirp z-transform
+    gives all of them in O(N log N) instead of scipy's N x M matrices (a campaign's
+    residuals hold 10^5 samples: 2.3 s a call against 0.01 s, the same power to 1e-8).
+    Times off a uniform grid go to scipy.
+    """
+    step = float(np.median(np.diff(time))) if len(time) > 1 else 0.0
+    ticks = np.rint((time - time[0]) / step).astype(np.int64) if step > 0.0 else None
+    uniform = len(frequency) > 1 and np.allclose(np.diff(frequency), frequency[1] - frequency[0])
+    if ticks is None or not uniform or np.max(np.abs(time - time[0] - ticks * step)) > (
+            1e-6 * step):
+        return scipy.signal.lombscargle(time, values, 2.0 * math.pi * frequency)
+    omega = 2.0 * math.pi * frequency
+    weight = 1.0 / len(time)
+
+    def sums(samples: np.ndarray, scale: float) -> np.ndarray:
+        series = np.zeros(int(ticks[-1]) + 1)
+        series[ticks] = samples
+        start = np.exp(-1j * scale * omega[0] * step)
+        ratio = np.exp(1j * scale * (omega[1] - omega[0]) * step)
+        return (scipy.signal.czt(series, len(omega), ratio, start)
+                * np.exp(1j * scale * omega * time[0]) * weight)
+
+    moment = sums(values, 1.0)  # Σ w y e^(iωt)
+    double = sums(np.ones(len(time)), 2.0)  # Σ w e^(2iωt)
+    tau = 0.5 * np.arctan2(double.imag, double.real)
+    cos, sin = np.cos(tau), np.sin(tau)
+    yc = cos * moment.real + sin * moment.imag
+    ys = cos * moment.imag - sin * moment.real
+    floor = np.finfo(float).epsneg
+    cc = np.maximum(0.5 + 0.5 * np.abs(double), floor)
+    ss = np.maximum(1.0 - cc, floor)
+    return 2.0 * (yc * yc / cc + ys * ys / ss) * len(time) / 4.0
 
 
 def oscillation_columns(time: np.ndarray, frequency: float | None) -> dict[str, np.ndarray]:

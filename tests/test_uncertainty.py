@@ -18,7 +18,7 @@ from gantry_twin.identification.fit import Estimate, quantile_95
 from gantry_twin.identification.maps import MAP_SPEED_M_S, cell_means
 from gantry_twin.identification.spectral import LEVEL, harmonic_p_value, strongest_peak
 from gantry_twin.identification.uncertainty import Ledger, jackknife_covariance, sensitivities
-from gantry_twin.identification.windows import taper
+from gantry_twin.identification.windows import lomb_scargle, ringing_frequency, taper
 from gantry_twin.models import TABLE_I
 from gantry_twin.models.phenomena import Encoder
 
@@ -242,3 +242,20 @@ def test_the_traverse_advances_half_a_count_more_than_whole_counts_a_tick() -> N
     counts = MAP_SPEED_M_S / DEFAULT_CONTROL_RATE_HZ / Encoder().resolution
     assert counts % 1.0 == pytest.approx(0.5, abs=1e-9)
     assert 20 <= 1e-4 / (MAP_SPEED_M_S / DEFAULT_CONTROL_RATE_HZ) <= 30  # ticks a cell
+
+
+def test_the_fast_lomb_scargle_is_scipys_and_finds_a_ringing_mode() -> None:
+    """Windows of a 10 kHz record with gaps, a 47.3 Hz mode in noise: the chirp-z sums
+    give scipy's periodogram, and the ringing frequency is the mode's."""
+    rng = np.random.default_rng(4)
+    time = np.arange(20_000) * 1e-4
+    time = time[np.sin(3.0 * time) > -0.2]  # gaps between windows
+    values = rng.normal(size=len(time)) + 0.3 * np.sin(2.0 * math.pi * 47.3 * time)
+    frequency = np.linspace(10.0, 150.0, 400)
+    fast = lomb_scargle(time, values - values.mean(), frequency)
+    exact = scipy.signal.lombscargle(time, values - values.mean(), 2.0 * math.pi * frequency)
+    assert np.max(np.abs(fast - exact)) < 1e-7 * np.max(exact)
+    assert ringing_frequency(time, values) == pytest.approx(47.3, abs=0.1)
+    jittered = time + rng.uniform(0.0, 1e-5, len(time))  # off the grid: scipy's own
+    assert np.array_equal(lomb_scargle(jittered, values, frequency),
+                          scipy.signal.lombscargle(jittered, values, 2.0 * math.pi * frequency))
