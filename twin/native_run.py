@@ -40,7 +40,7 @@ from .native_mujoco import (
 )
 from .supervision import Fault, Supervisor, Trip, warning_fault
 
-__all__ = ["TICK", "NativeRun", "plan", "plan_python"]
+__all__ = ["TICK", "NativeRun", "plan", "plan_python", "warm_up"]
 
 _EMPTY = np.zeros((0, 2))
 TICK = len(CONTEXT)
@@ -120,6 +120,16 @@ def _physics_ready(twin: GantryTwin) -> bool:
     if friction is None or (isinstance(friction, IdealCoulomb) and friction.free_running):
         return kernels() is not None
     return isinstance(friction, IdealCoulomb) and friction.compiled
+
+
+def warm_up(controller: Controller) -> None:
+    """Compiles (or reads from numba's cache) a built-in controller's flat law for the
+    arrays its ``update`` passes, on copies: a first tick is then not the compiler's
+    seconds (the tick timeout watches it)."""
+    native = getattr(controller, "native", None)
+    law = native() if callable(native) else None
+    if COMPILED and isinstance(law, NativeLaw):
+        law.law(law.coefficients, law.gains, law.state.copy(), np.zeros(9), np.zeros(6))
 
 
 def _native_control(twin: GantryTwin) -> Any:

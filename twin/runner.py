@@ -334,6 +334,7 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
     """
     _refuse_if_busy()  # before any mj_forward would call the foreign hook
     install_zero_timer()  # see GantryTwin.step
+    native_run.warm_up(controller)  # numba compiles before the tick timeout watches
     substeps = _substeps(twin.model, control_rate_hz)
     dt = 1.0 / control_rate_hz
     if not np.allclose(np.diff(reference.time[:2]), dt):
