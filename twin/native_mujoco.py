@@ -30,7 +30,7 @@ import mujoco
 from .native import numba_or_none
 
 __all__ = ["CONTEXT", "PENDING", "STATUS", "SUBSTEP", "SUBSTEPS", "field_offset", "kernels",
-           "mujoco_function", "native_compiles", "python_hook_installed"]
+           "mujoco_function", "native_compiles", "python_hook_installed", "say_once"]
 
 CONTEXT = ("pending", "substep", "substeps", "status")
 """The first words of a native run's int64 context (``twin.native_control`` adds the
@@ -134,10 +134,11 @@ def native_compiles(first_call: Callable[[], object]) -> bool:
 
 
 def _cannot_compile(error: Exception) -> None:
-    _say_once(f"gantry-twin: cannot compile the native step ({type(error).__name__}); "
+    say_once(f"gantry-twin: cannot compile the native step ({type(error).__name__}); "
               "the friction law steps in Python")
 
 
 @functools.cache
-def _say_once(message: str) -> None:
+def say_once(message: str) -> None:
+    """Prints ``message`` on stderr, once per process."""
     print(message, file=sys.stderr)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import ctypes
 import dataclasses
-import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -37,6 +36,7 @@ from .native_mujoco import (
     mujoco_function,
     native_compiles,
     python_hook_installed,
+    say_once,
 )
 from .supervision import Fault, Supervisor, Trip, warning_fault
 
@@ -140,7 +140,8 @@ def _native_control(twin: GantryTwin) -> Any:
     try:
         from . import native_control
     except Exception as error:  # numba or LLVM failing: the Python loop runs it
-        _say_once(error)
+        say_once(f"gantry-twin: cannot compile the native control loop "
+                 f"({type(error).__name__}); the loop runs in Python")
         return None
     return native_control if native_control.available() else None
 
@@ -235,13 +236,3 @@ def _build(twin: GantryTwin, law: NativeLaw, rows: np.ndarray,
     arrays["law"] = law.coefficients  # the controller's own arrays, alive while the run is
     data.userdata.view(np.int64)[0] = context.ctypes.data
     return NativeRun(twin, None, context, arrays, supervisor, dt, substeps)
-
-
-def _say_once(error: Exception) -> None:
-    if not _SAID:
-        _SAID.append(True)
-        print(f"gantry-twin: cannot compile the native control loop ({type(error).__name__}); "
-              "the loop runs in Python", file=sys.stderr)
-
-
-_SAID: list[bool] = []
