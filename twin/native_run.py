@@ -63,6 +63,8 @@ class NativeRun:
     """The Python tick's guarded ctypes function (None: the compiled tick runs)."""
     raised: list[BaseException] = dataclasses.field(default_factory=list)
     """What the Python tick raised, for the runner to raise again."""
+    plain: tuple[Any, np.ndarray, np.ndarray] | None = None
+    """``physics_steps`` and its arguments without a friction law, made at the first step."""
 
     def step(self, ticks: int, done: list[int]) -> None:
         """Advances ``ticks`` control periods; ``done[0]`` the ticks recorded. Raises
@@ -73,7 +75,9 @@ class NativeRun:
         if isinstance(friction, IdealCoulomb) and friction.compiled:
             friction.native_steps(steps, context)
         else:
-            kernel, functions, pointers = _plain(self.twin)
+            if self.plain is None:
+                self.plain = _plain(self.twin)
+            kernel, functions, pointers = self.plain
             kernel(functions, pointers, steps, _EMPTY, _EMPTY, context)
         if self.python is not None:  # the Python tick counts, records and checks itself
             if self.raised:

@@ -185,10 +185,11 @@ class _Loop:
 
 
 def _make_tick(twin: GantryTwin, loop: _Loop, dt: float, buffers: dict[str, list[Any]],
-               done: list[int], encoders: Callable[[], list[float]]) -> Callable[[], None]:
-    """The tick: ``encoders`` read, the controller called, its forces held; no array
+               done: list[int]) -> Callable[[], None]:
+    """The tick: the encoders read, the controller called, its forces held; no array
     allocation."""
     data = twin.data
+    encoders = data.sensordata[twin.encoder_slice].tolist  # a view's, made once
     ctrl, qpos, warnings = data.ctrl, data.qpos, data.warning.number
     yaw_index, base_index = twin.yaw_index, twin.base_index
     # Flat Python lists: a slice assignment costs a third of a numpy row write.
@@ -351,8 +352,7 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
                                loop.supervisor, dt, substeps) if native else None
     if compiled is None:
         _python_rows(loop, reference, injection, dt)
-    encoders = twin.data.sensordata[twin.encoder_slice].tolist  # a view's, made once
-    tick = _make_tick(twin, loop, dt, buffers, done, encoders)
+    tick = _make_tick(twin, loop, dt, buffers, done)
     callback = _countdown(tick, _CALLS_PER_STEP.get(int(twin.model.opt.integrator), 1) * substeps,
                           loop.stage, twin.friction)
     armed = loop.stage is None
