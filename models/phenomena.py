@@ -8,9 +8,15 @@ import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
-import numpy as np
-
-from .laws import Value, detent_force, friction_ripple
+from .laws import (
+    Value,
+    detent_force,
+    friction_ripple,
+    lugre_advance,
+    lugre_force,
+    lugre_level,
+    lugre_rate,
+)
 from .validation import NON_NEGATIVE, POSITIVE, check_number
 
 __all__ = ["BaseMode", "Cogging", "Drive", "Encoder", "FrictionVariation", "LuGre",
@@ -166,7 +172,7 @@ class LuGre(Phenomenon):
     force is static_ratio c_c; at constant speed the force follows the Stribeck
     curve g(v) + c_g v.
 
-    The methods take floats or arrays (float in, float out with ``math``).
+    The methods take floats or arrays (``models.laws``' LuGre laws).
 
     Attributes:
       bristle_stiffness: sigma0, N/m. bristle_damping: sigma1, N s/m.
@@ -188,31 +194,21 @@ class LuGre(Phenomenon):
 
     def level(self, coulomb: Value, v: Value) -> Value:
         """The Stribeck curve g(v) for the Coulomb force ``coulomb`` (N) at velocity ``v``, N."""
-        exp = np.exp if isinstance(v, np.ndarray) else math.exp
-        return coulomb * (1.0 + (self.static_ratio - 1.0)
-                          * exp(-(v / self.stribeck_velocity) ** 2))
+        return lugre_level(coulomb, v, self.static_ratio, self.stribeck_velocity)
 
     def advance(self, z: Value, dq: Value, g: Value) -> Value:
         """The bristle deflection (m) after a displacement ``dq`` (m) from ``z`` at level
-        ``g`` (N), exact for g held: dz/dq = 1 - sigma0 sign(dq) z / g integrated,
-        z_inf + (z - z_inf) exp(-sigma0 |dq| / g) with z_inf = sign(dq) g / sigma0."""
-        sigma0 = self.bristle_stiffness
-        if isinstance(dq, np.ndarray):
-            steady = np.copysign(g / sigma0, dq)
-            return np.where(dq == 0.0, z, steady + (z - steady) * np.exp(-sigma0 * abs(dq) / g))
-        if dq == 0.0:
-            return z
-        steady = math.copysign(g / sigma0, dq)
-        return steady + (z - steady) * math.exp(-sigma0 * abs(dq) / g)
+        ``g`` (N), exact for g held (``models.laws.lugre_advance``)."""
+        return lugre_advance(z, dq, g, self.bristle_stiffness)
 
     def rate(self, z: Value, v: Value, g: Value) -> Value:
         """dz/dt = v - sigma0 |v| z / g at deflection ``z`` (m), velocity ``v``, level ``g``,
         m/s."""
-        return v - self.bristle_stiffness * abs(v) * z / g
+        return lugre_rate(z, v, g, self.bristle_stiffness)
 
     def force(self, z: Value, rate: Value) -> Value:
         """Friction force sigma0 z + sigma1 dz/dt in the direction of motion, N."""
-        return self.bristle_stiffness * z + self.bristle_damping * rate
+        return lugre_force(z, rate, self.bristle_stiffness, self.bristle_damping)
 
     def mean_force(self, z0: Value, z1: Value, dt: float) -> Value:
         """The friction force's mean over an interval ``dt`` (s) in which the deflection goes

@@ -165,9 +165,9 @@ def _code(path: pathlib.Path) -> str:
 
 
 FORMULAS: dict[str, tuple[str, str | None]] = {
-    "Stribeck curve exp(-(v/v_s)^2)": (r"exp \( - \( v /", "models/phenomena.py"),
-    "bristle relaxation exp(-sigma0 |dq| / g)": (r"exp \( - \w+ \* abs \(", "models/phenomena.py"),
-    "bristle rate v - sigma0 |v| z / g": (r"abs \( v \) \* z", "models/phenomena.py"),
+    "Stribeck curve exp(-(v/v_s)^2)": (r"exp \( - \( v /", "models/laws.py"),
+    "bristle relaxation exp(-sigma0 |dq| / g)": (r"exp \( - \w+ \* abs \(", "models/laws.py"),
+    "bristle rate v - sigma0 |v| z / g": (r"abs \( v \) \* z", "models/laws.py"),
     "detent's second harmonic sin(2 angle + phase2)": (r"sin \( 2(\.0)? \* angle",
                                                        "models/laws.py"),
     "sin(2 pi q / period + phase) of a position": (

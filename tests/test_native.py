@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from gantry_twin.controllers import BASELINE, CANDIDATE, CONTROLLERS, make_controller
-from gantry_twin.models.phenomena import Drive, Encoder
-from gantry_twin.models.realism import Realism
+from gantry_twin.models.phenomena import Cogging, Drive, Encoder, FrictionVariation, LuGre
+from gantry_twin.models.realism import Realism, parse_realism
 from gantry_twin.twin import native_run
 from gantry_twin.twin.app.bench import UserPD
 from gantry_twin.twin.injection import INJECTIONS, Injection
@@ -171,10 +171,12 @@ def test_the_native_loop_is_not_taken_where_it_cannot_be_the_same() -> None:
 
 
 def _python_and_native(make: Any, realism: Realism | None = None,
-                       injection: Injection | None = None) -> tuple[Recording, Recording]:
+                       injection: Injection | None = None, friction: str = "ideal"
+                       ) -> tuple[Recording, Recording]:
     recordings = []
     for native in (False, True):
-        twin = GantryTwin(realism=realism, seed=3) if realism else GantryTwin()
+        twin = (GantryTwin(realism=realism, seed=3, friction=friction) if realism
+                else GantryTwin(friction=friction))
         recordings.append(simulate(twin, make(twin), get_scenario("p2p-sync").reference(1e4),
                                    limits=DEFAULT_LIMITS, injection=injection, native=native))
     return recordings[0], recordings[1]
@@ -218,3 +220,35 @@ def test_what_a_python_tick_raises_ends_the_run_as_in_the_python_hook() -> None:
     python, native = _python_and_native(lambda twin: Failing(twin.params, 1e-4))
     _assert_same(python, native)
     assert native.fault is not None and "the user's bug" in native.fault.reason
+
+
+_STAGED = Realism(cogging=Cogging(), friction=FrictionVariation(), lugre=LuGre())
+
+
+@pytest.mark.parametrize(("realism", "friction", "loop"), [
+    (parse_realism("paper"), "ideal", "native"), (_STAGED, "ideal", "compiled"),
+    (Realism(cogging=Cogging(), friction=FrictionVariation()), "soft", "compiled")])
+def test_stage_forces_in_the_native_callback_are_the_python_hooks(realism: Realism,
+                                                                   friction: str, loop: str
+                                                                   ) -> None:
+    """Detent, the friction's ripple and LuGre's friction at every integrator stage, and
+    LuGre's step, compiled: the Python hook's forces to the last bit (with the paper's
+    encoders and drives in a Python tick, or a compiled tick without them)."""
+    python, native = _python_and_native(_baseline, realism, friction=friction)
+    assert (python.loop, native.loop) == ("python", loop)
+    assert np.ptp(native.yaw) > 0.0 and native.fault is None
+    _assert_same(python, native)
+
+
+def test_a_registered_phenomenons_stage_force_keeps_the_python_hook() -> None:
+    from push_phenomenon import Push
+
+    from gantry_twin.models.realism import register_phenomenon, unregister_phenomenon
+
+    register_phenomenon(Push)
+    try:
+        twin = GantryTwin(realism=_STAGED.replace(push=Push(force=5.0)))
+        recording = simulate(twin, _baseline(twin), get_scenario("p2p-sync").reference(1e4))
+    finally:
+        unregister_phenomenon("push")
+    assert recording.loop == "python" and recording.fault is None

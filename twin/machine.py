@@ -85,7 +85,7 @@ class GantryTwin:
         """The friction law and its step, or None with MuJoCo's soft friction."""
         factor = realism.friction.factor if realism.friction is not None else None
         if realism.lugre is not None:  # the machine's friction, whatever ``friction`` says
-            self.friction = LuGreFriction(self.model, self.data, realism.lugre, factor)
+            self.friction = LuGreFriction(self.model, self.data, realism.lugre, realism.friction)
         elif friction == "ideal":
             self.friction = IdealCoulomb(self.model, self.data, factor)
 
@@ -110,12 +110,7 @@ class GantryTwin:
         if self.friction is None:
             mujoco.mj_step(self.model, self.data, nstep=nstep)
             return
-        if isinstance(self.friction, IdealCoulomb):
-            self.friction.steps(nstep)
-            return
-        step = self.friction.step
-        for _ in range(nstep):
-            step()
+        self.friction.steps(nstep)
 
     @property
     def model(self) -> mujoco.MjModel:

@@ -5,7 +5,8 @@ MuJoCo hands its control callback the model and the data only, so the run's cont
 (an int64 array of counters and addresses, ``CONTROL``) is reached through
 ``d->userdata[0]`` (the gantry's MJCF reserves it). The callback runs the tick when
 ``physics_steps`` has marked it due (the first stage of the tick's first step, as the
-Python runner's armed hook does) and costs a load and a test at every other stage.
+Python runner's armed hook does) and costs a load and a test at every other stage, where
+it writes the realism's stage forces (``twin.plant.stage_forces``) when the run has them.
 
 A Python tick (a user's controller, realism that reads or delays in the tick) is called
 through a ctypes function pointer, guarded so that nothing raises into MuJoCo. The
@@ -27,6 +28,7 @@ import numpy as np
 from numba import types
 
 from gantry_twin.controllers.flat import LAWS, flat_law
+from gantry_twin.twin.lugre import LUGRE
 from gantry_twin.twin.native_kernels import (
     _call_void,
     _doubles,
@@ -34,6 +36,7 @@ from gantry_twin.twin.native_kernels import (
     _int64s,
     _load_address,
 )
+from gantry_twin.twin.plant import STAGE, stage_forces
 from gantry_twin.twin.supervision import supervise
 
 from .native_mujoco import CONTEXT, PENDING, STATUS, field_offset
@@ -43,7 +46,8 @@ __all__ = ["CONTROL", "PYTHON", "RAISED", "WARNING", "available", "control_callb
 CONTROL = (*CONTEXT, "tick", "ticks", "law", "python_tick", "loops", "supervised", "encoders",
            "ctrl", "qpos", "yaw_index", "base_index", "warnings", "warning_stride", "warning_count",
            "coefficients", "coefficient_count", "gains", "state", "rows", "meas", "force",
-           "yaw", "base", "bounds", "counts", "trip")
+           "yaw", "base", "bounds", "counts", "trip", "stage", "lugre", "qvel", "applied",
+           "frictionloss", "nq", "nv")
 """The native run's int64 context: ``native_mujoco.CONTEXT``, the next tick and the
 ticks planned, the law's index in ``controllers.flat.LAWS`` (``PYTHON``: the tick is
 the Python one, a C function of no argument at ``python_tick``) and its loops, 1 when
@@ -53,7 +57,9 @@ the yaw's and base's qpos index (-1: none), mjData's warning counters (int32, th
 stride and count), the law's coefficients and their count, its gains (loops x 5) and
 state (loops x 2), the set-point rows (ticks x 9), the recording's measurements
 (ticks x 6), forces (ticks x 3), yaw and base (ticks), the supervision's bounds and
-counts, and the trip's (axis, value)."""
+counts, and the trip's (axis, value); then the stage forces' arrays (``twin.plant.STAGE``,
+0: none; ``twin.lugre.LUGRE``), qvel, qfrc_applied, the model's dof_frictionloss, and
+nq, nv."""
 _C = {name: i for i, name in enumerate(CONTROL)}
 assert _C["tick"] == len(CONTEXT)  # native_run.TICK
 _TICK, _TICKS, _LAW, _SUPERVISED = _C["tick"], _C["ticks"], _C["law"], _C["supervised"]
@@ -66,6 +72,8 @@ _COEFFS, _NCOEFFS, _GAINS, _STATE = (_C["coefficients"], _C["coefficient_count"]
 _ROWS, _MEAS, _FORCE, _YAW_OUT, _BASE_OUT = (_C["rows"], _C["meas"], _C["force"], _C["yaw"],
                                              _C["base"])
 _BOUNDS, _COUNTS, _TRIP = _C["bounds"], _C["counts"], _C["trip"]
+_STAGE, _LUGRE, _QVEL, _APPLIED, _FRICTIONLOSS, _NQ, _NV = (
+    _C["stage"], _C["lugre"], _C["qvel"], _C["applied"], _C["frictionloss"], _C["nq"], _C["nv"])
 
 WARNING, RAISED = 7, 8
 """The status of a tick that found a MuJoCo warning raised (1-6: ``supervision.TRIPS``),
@@ -120,9 +128,17 @@ def control_tick(context: np.ndarray) -> None:  # pragma: no cover (compiled)
 
 @numba.cfunc(types.void(types.intp, types.intp), cache=True)
 def control_callback(model: int, data: int) -> None:  # pragma: no cover (compiled)
-    """MuJoCo's ``mjcb_control``: the tick when it is due, else nothing."""
+    """MuJoCo's ``mjcb_control``: the stage forces at every stage, the tick when it is due."""
     userdata = _load_address(data + USERDATA_OFFSET)
     context = numba.carray(_int64s(_int64s(userdata)[0]), len(CONTROL))
+    if context[_STAGE]:
+        nq, nv = context[_NQ], context[_NV]
+        stage_forces(numba.carray(_doubles(context[_STAGE]), len(STAGE)),
+                     numba.carray(_doubles(context[_LUGRE]), len(LUGRE)),
+                     numba.carray(_doubles(context[_QPOS]), nq),
+                     numba.carray(_doubles(context[_QVEL]), nv),
+                     numba.carray(_doubles(context[_APPLIED]), nv),
+                     numba.carray(_doubles(context[_FRICTIONLOSS]), nv))
     if context[PENDING]:
         context[PENDING] = 0
         if context[_LAW] == PYTHON:

@@ -13,9 +13,10 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
+from .lugre import lugre_carry, lugre_start
 from .native_mujoco import PENDING, STATUS, SUBSTEP, SUBSTEPS
 
-__all__ = ["physics_steps"]
+__all__ = ["lugre_steps", "physics_steps"]
 
 _BYTES = ir.IntType(8).as_pointer()
 _DOUBLES = ir.DoubleType().as_pointer()
@@ -131,4 +132,32 @@ def physics_steps(functions: np.ndarray, pointers: np.ndarray, steps: int, slidi
                 limit = checks[j, 1]
                 if not -limit <= force[np.intp(checks[j, 0])] <= limit:
                     return i
+    return steps
+
+
+@numba.njit(cache=True)
+def lugre_steps(functions: np.ndarray, pointers: np.ndarray, steps: int, lugre: np.ndarray,
+                qpos: np.ndarray, qvel: np.ndarray, dofs: np.ndarray,
+                context: np.ndarray) -> int:  # pragma: no cover (compiled)
+    """Up to ``steps`` physics steps under LuGre friction (``twin.lugre.LuGreFriction.step``
+    in C), arming the control tick as :func:`physics_steps` does; returns the index of the
+    first step whose tick faulted, or ``steps``.
+
+    Args:
+      functions: the C address of mj_step. pointers: mjModel, mjData.
+      lugre: the friction's array (``twin.lugre.LUGRE``). qpos, qvel: mjData's.
+      dofs: the joints' dof indices. context: ``native_mujoco.CONTEXT`` first.
+    """
+    step, model, data = functions[0], pointers[0], pointers[1]
+    substeps = context[SUBSTEPS]
+    for i in range(steps):
+        if substeps:
+            if context[SUBSTEP] == 0:
+                context[PENDING] = 1
+            context[SUBSTEP] = (context[SUBSTEP] + 1) % substeps
+        lugre_start(lugre, qpos)
+        _call_model_data(step, model, data)
+        lugre_carry(lugre, qpos, qvel, dofs)
+        if context[STATUS]:
+            return i
     return steps

@@ -4,9 +4,11 @@ native control callback, compiled for a built-in controller, Python's for the re
 :func:`plan` decides for the compiled tick: the controller has a flat law
 (``controllers.flat``) and the twin's realism and the injection add nothing in the tick
 (no encoder noise, no drive, no injected fault). :func:`plan_python` for the Python tick
-(a user's controller, realism in the tick). Both need no forces at every integrator
-stage (the runner's Python hook applies those), the exact friction law with its compiled
-step (or none), and numba. Then :class:`NativeRun` steps a chunk of ticks in one call
+(a user's controller, realism in the tick). Both need the forces at every integrator
+stage compiled, if any (``twin.plant.stage_forces``: the built-in phenomena under LuGre
+or soft friction; a registered phenomenon's or an injected force keeps the runner's
+Python hook), the exact friction law with its compiled step, LuGre's, or none, and numba.
+Then :class:`NativeRun` steps a chunk of ticks in one call
 (``native_kernels.physics_steps``) with ``native_control.control_callback`` installed,
 and raises the runner's :class:`~gantry_twin.twin.supervision.Trip` for a fault (or
 what the Python tick raised), so a native run ends the way the Python loop's does.
@@ -27,6 +29,7 @@ from gantry_twin.models.compiled import COMPILED
 
 from . import interrupt
 from .friction import IdealCoulomb
+from .lugre import LUGRE, LuGreFriction
 from .machine import GantryTwin
 from .native_mujoco import (
     CONTEXT,
@@ -72,7 +75,8 @@ class NativeRun:
         raised."""
         context, steps = self.context, ticks * self.substeps
         friction = self.twin.friction
-        if isinstance(friction, IdealCoulomb) and friction.compiled:
+        if (isinstance(friction, IdealCoulomb) and friction.compiled) or isinstance(
+                friction, LuGreFriction):
             friction.native_steps(steps, context)
         else:
             if self.plain is None:
@@ -121,7 +125,8 @@ def _plain(twin: GantryTwin) -> tuple[Any, np.ndarray, np.ndarray]:
 
 def _physics_ready(twin: GantryTwin) -> bool:
     friction = twin.friction
-    if friction is None or (isinstance(friction, IdealCoulomb) and friction.free_running):
+    if friction is None or isinstance(friction, LuGreFriction) or (
+            isinstance(friction, IdealCoulomb) and friction.free_running):
         return kernels() is not None
     return isinstance(friction, IdealCoulomb) and friction.compiled
 
@@ -159,12 +164,29 @@ def _install(run: NativeRun, native_control: Any) -> NativeRun | None:
     return run
 
 
+Stage = tuple[np.ndarray, np.ndarray] | None
+"""The compiled stage forces' arrays (``twin.plant.AxisForces.native``), or None."""
+
+
+def _stage_words(twin: GantryTwin, stage: Stage, context: np.ndarray, nc: Any) -> None:
+    if stage is None:
+        return
+    data, model = twin.data, twin.model
+    assert len(stage[1]) == len(LUGRE)
+    words = {"stage": stage[0].ctypes.data, "lugre": stage[1].ctypes.data,
+             "qpos": data.qpos.ctypes.data, "qvel": data.qvel.ctypes.data,
+             "applied": data.qfrc_applied.ctypes.data,
+             "frictionloss": model.dof_frictionloss.ctypes.data, "nq": model.nq, "nv": model.nv}
+    for name, value in words.items():
+        context[nc.CONTROL.index(name)] = value
+
+
 def plan(twin: GantryTwin, controller: Controller, reference: Reference,
-         per_tick: bool, supervisor: Supervisor | None, dt: float, substeps: int
-         ) -> NativeRun | None:
+         per_tick: bool, supervisor: Supervisor | None, dt: float, substeps: int,
+         stage: Stage = None) -> NativeRun | None:
     """The native run of ``controller`` on ``twin`` along ``reference``, or None
     where the compiled tick cannot run it (``per_tick``: realism or an injection acts
-    in the tick)."""
+    in the tick); ``stage``: the compiled stage forces' arrays."""
     native = getattr(controller, "native", None)
     law = native() if callable(native) else None
     if not isinstance(law, NativeLaw) or per_tick:
@@ -173,16 +195,18 @@ def plan(twin: GantryTwin, controller: Controller, reference: Reference,
     if native_control is None or law.law not in native_control.LAWS:
         return None
     run = _build(twin, law, reference.row_array(), supervisor, dt, substeps, native_control)
+    _stage_words(twin, stage, run.context, native_control)
     return _install(run, native_control)
 
 
 _TICK_FUNCTION = ctypes.CFUNCTYPE(None)
 
 
-def plan_python(twin: GantryTwin, tick: Callable[[], None], dt: float, substeps: int
-                ) -> NativeRun | None:
+def plan_python(twin: GantryTwin, tick: Callable[[], None], dt: float, substeps: int,
+                stage: Stage = None) -> NativeRun | None:
     """A native run whose tick is ``tick``, Python's, called from the native control
-    callback once per control period; None where it cannot be (the Python hook runs).
+    callback once per control period, with the compiled ``stage`` forces; None where it
+    cannot be (the Python hook runs).
 
     ``tick`` is guarded: whatever it raises is kept (the run's ``raised``), the motors
     are stopped and the step ends; nothing raises into MuJoCo.
@@ -207,6 +231,7 @@ def plan_python(twin: GantryTwin, tick: Callable[[], None], dt: float, substeps:
     context[native_control.CONTROL.index("python_tick")] = ctypes.cast(
         run.python, ctypes.c_void_p).value
     context[SUBSTEPS] = substeps
+    _stage_words(twin, stage, context, native_control)
     twin.data.userdata.view(np.int64)[0] = context.ctypes.data
     return _install(run, native_control)
 

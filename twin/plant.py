@@ -26,10 +26,12 @@ import mujoco
 import numpy as np
 
 from gantry_twin.models import GantryParameters
+from gantry_twin.models.compiled import compiled
+from gantry_twin.models.laws import detent_first, ripple
 from gantry_twin.models.phenomena import Cogging, Drive, Encoder, FrictionVariation, Phenomenon
 
 from .friction import JOINTS, IdealCoulomb
-from .lugre import LuGreFriction
+from .lugre import LUGRE, LuGreFriction, lugre_stage_force
 
 if TYPE_CHECKING:
     from .machine import GantryTwin
@@ -38,7 +40,40 @@ FrictionLaw = IdealCoulomb | LuGreFriction
 Read = Callable[[int, list[float]], list[float]]
 """Tick k's measurement from the true joint positions and velocities."""
 
-__all__ = ["JOINTS", "AxisForces", "CommandDelay", "Encoders", "ForceLoop", "in_loop"]
+__all__ = ["JOINTS", "STAGE", "AxisForces", "CommandDelay", "Encoders", "ForceLoop", "in_loop",
+           "stage_forces"]
+
+STAGE = ("qpos1", "qpos2", "qposy", "dof1", "dof2", "dofy", "cogging", "amplitude1",
+         "amplitude2", "amplitudey", "pitch", "phase1", "phase2", "phasey", "ripple",
+         "ripple_amplitude", "ripple_wavelength", "ripple_phase1", "ripple_phase2",
+         "ripple_phasey", "c_g1", "c_g2", "c_y", "c_c1", "c_c2", "c_cy", "lugre")
+"""The words of :class:`AxisForces`' compiled stage (``stage_forces``): the joints' qpos and
+dof indices, 1 with the detent force, its amplitudes (N), pitch (m) and phases (rad), 1 with
+the friction's ripple, its amplitude, wavelength (m) and phases (rad), the viscous (N s/m)
+and Coulomb (N) coefficients, 1 when LuGre friction acts (0: MuJoCo's soft friction)."""
+_COGGING, _AMPLITUDE, _PITCH, _PHASE = 6, 7, 10, 11
+_RIPPLE, _RAMP, _RWAVE, _RPHASE, _VISCOUS, _COULOMB, _LUGRE = 14, 15, 16, 17, 20, 23, 26
+
+
+@compiled
+def stage_forces(stage: np.ndarray, lugre: np.ndarray, qpos: np.ndarray, qvel: np.ndarray,
+                 applied: np.ndarray, frictionloss: np.ndarray) -> None:
+    """:meth:`AxisForces.apply` of the built-in phenomena (``stage``: ``STAGE``'s words,
+    ``lugre``: ``twin.lugre.LUGRE``'s): Python's stage hook calls it, and so does the
+    native control callback at every stage."""
+    for i in range(3):
+        q, dof = qpos[int(stage[i])], int(stage[3 + i])
+        force = 0.0
+        if stage[_COGGING]:
+            force = detent_first(q, stage[_PITCH], stage[_AMPLITUDE + i], stage[_PHASE + i])
+        if stage[_RIPPLE]:
+            change = ripple(q, stage[_RAMP], stage[_RWAVE], stage[_RPHASE + i]) - 1.0
+            force -= stage[_VISCOUS + i] * change * qvel[dof]
+            if not stage[_LUGRE]:
+                frictionloss[dof] = stage[_COULOMB + i] * (1.0 + change)
+        if stage[_LUGRE]:
+            force += lugre_stage_force(lugre, i, q, qvel[dof])
+        applied[dof] = force
 
 
 class Encoders:
@@ -130,6 +165,17 @@ class AxisForces:
         self._staged = staged
         self.external: Callable[[float, int], float] | None = None
         """Extra force on a joint, N, as a function of (time, axis index): fault injection."""
+        self._stage = _stage_array(self._qpos, self._dofs, params, cogging, friction, law)
+        self._lugre = law.array if isinstance(law, LuGreFriction) else np.zeros(len(LUGRE))
+
+    def native(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The arrays of :func:`stage_forces` (``STAGE``, ``twin.lugre.LUGRE``) when it is
+        all this stage does (the built-in phenomena, LuGre's friction or MuJoCo's soft
+        one); None with the exact Coulomb law, a registered phenomenon's stage force or an
+        injected one (Python's)."""
+        if self._staged or self.external is not None or isinstance(self._law, IdealCoulomb):
+            return None
+        return self._stage, self._lugre
 
     def reset(self) -> None:
         """Nominal soft friction back in the model (before a run or after it)."""
@@ -142,6 +188,10 @@ class AxisForces:
         """Writes this stage's forces; called at every control-callback invocation."""
         d = self._data
         qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
+        native = self.native()
+        if native is not None:
+            stage_forces(native[0], native[1], qpos, qvel, applied, self._frictionloss)
+            return
         cogging, friction, external, law = (self._cogging, self._friction, self.external,
                                             self._law)
         staged = self._staged
@@ -163,6 +213,21 @@ class AxisForces:
             if external is not None:
                 force += external(d.time, i)
             applied[dof] = force
+
+
+def _stage_array(qpos: list[int], dofs: list[int], params: GantryParameters,
+                 cogging: Cogging | None, friction: FrictionVariation | None,
+                 law: FrictionLaw | None) -> np.ndarray:
+    stage = np.zeros(len(STAGE))
+    stage[:6] = qpos + dofs
+    if cogging is not None:
+        stage[_COGGING:_RIPPLE] = (1.0, *cogging.amplitude, cogging.pitch, *cogging.phase)
+    if friction is not None:
+        stage[_RIPPLE:_VISCOUS] = (1.0, friction.amplitude, friction.wavelength, *friction.phase)
+    stage[_VISCOUS:_LUGRE] = (params.c_g1, params.c_g2, params.c_y,
+                              params.c_c1, params.c_c2, params.c_cy)
+    stage[_LUGRE] = float(isinstance(law, LuGreFriction))
+    return stage
 
 
 def in_loop(twin: GantryTwin, dt: float, ticks: int,

@@ -176,12 +176,21 @@ class _Loop:
     check: Callable[[int, list[float], list[float], Any], None] | None = None
     delay: Callable[[list[float]], list[float]] | None = None
     stage: Callable[[], None] | None = None
+    native_stage: tuple[np.ndarray, np.ndarray] | None = None
+    """The stage's compiled form (``AxisForces.native``), or None."""
     supervisor: Supervisor | None = None
 
     @property
     def per_tick(self) -> bool:
-        """True when realism or an injection acts in the tick (the loop stays Python)."""
-        return any(f is not None for f in (self.read, self.corrupt, self.delay, self.stage))
+        """True when realism or an injection acts in the tick or at a stage in Python (the
+        tick is then Python's)."""
+        return (any(f is not None for f in (self.read, self.corrupt, self.delay))
+                or self.python_stage)
+
+    @property
+    def python_stage(self) -> bool:
+        """True when a force at every integrator stage needs the Python hook."""
+        return self.stage is not None and self.native_stage is None
 
 
 def _make_tick(twin: GantryTwin, loop: _Loop, dt: float, buffers: dict[str, list[Any]],
@@ -293,7 +302,7 @@ def _loop(twin: GantryTwin, controller: Controller, reference: Reference, dt: fl
     external = injection.external() if injection is not None else None
     loop.read, loop.delay, forces = in_loop(twin, dt, len(reference.time), external)
     if forces is not None:
-        loop.stage = forces.apply
+        loop.stage, loop.native_stage = forces.apply, forces.native()
     if injection is not None:
         loop.corrupt = injection.force()
     return loop, forces
@@ -349,15 +358,15 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
         forces.reset()
     twin.reset(*reference.position[0])
     compiled = native_run.plan(twin, controller, reference, loop.per_tick or injection is not None,
-                               loop.supervisor, dt, substeps) if native else None
+                               loop.supervisor, dt, substeps, loop.native_stage) if native else None
     if compiled is None:
         _python_rows(loop, reference, injection, dt)
     tick = _make_tick(twin, loop, dt, buffers, done)
     callback = _countdown(tick, _CALLS_PER_STEP.get(int(twin.model.opt.integrator), 1) * substeps,
                           loop.stage, twin.friction)
     armed = loop.stage is None
-    if compiled is None and native and armed:
-        compiled = native_run.plan_python(twin, tick, dt, substeps)
+    if compiled is None and native and not loop.python_stage:
+        compiled = native_run.plan_python(twin, tick, dt, substeps, loop.native_stage)
     hook = compiled.callback if compiled is not None else callback
     fault = None
     data = twin.data
