@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import MutableMapping
+from typing import Any, Protocol
 
 from gantry_twin.controllers import (
     DEFAULT_BANDWIDTH,
@@ -12,6 +14,7 @@ from gantry_twin.controllers import (
     IndependentAxis,
 )
 from gantry_twin.controllers.compensation import Compensation
+from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import Drive
 from gantry_twin.twin import GantryTwin, Recording, simulate
@@ -21,7 +24,24 @@ from .program import Program
 from .signals import Signals
 from .windows import without_detent
 
-__all__ = ["Bench"]
+__all__ = ["Bench", "Captured", "Logged"]
+
+
+class Logged(Protocol):
+    """Recordings a drive's scope made on the machine (``identification.logs.Logs``)."""
+
+    def recording(self, name: str, reference: Reference) -> Recording:
+        """The logged run ``name`` of the program ``reference``, on its ticks."""
+        ...
+
+
+@dataclasses.dataclass(frozen=True)
+class Captured:
+    """One run as it happened: its set-points' controller and recording (``--save-logs``,
+    ``--export-program`` write them)."""
+
+    controller: Any
+    recording: Recording
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,6 +65,9 @@ class Bench:
         eq. (21) assumes, relative (|J / (m L²/12) - 1|), as the design drawings state
         it; None takes it from the twin's own bodies (on a twin its parameter file is
         the drawing). The experiments cannot see it: it enters the bias bounds only.
+      logs: the machine's runs as its drive logged them (the twin then runs nothing of
+        the campaign's own runs; its exact passes still do).
+      captured: where each run is kept by name as it runs, or None.
     """
 
     twin: GantryTwin
@@ -61,6 +84,8 @@ class Bench:
     compensation: Compensation | None = None
     drive: Drive | None = None
     bar_tolerance: tuple[float, float] | None = None
+    logs: Logged | None = None
+    captured: MutableMapping[str, Captured] | None = None
 
     @property
     def settle(self) -> float:
@@ -83,17 +108,36 @@ class Bench:
         return (abs(p.J_b / (p.m_b * p.L_b**2 / 12.0) - 1.0),
                 abs(p.J_h / (p.m_h * p.L_h**2 / 12.0) - 1.0))
 
-    def run(self, program: Program) -> Recording:
-        """Runs ``program`` under the independent PID loops; refuses saturated or faulted runs."""
-        controller = IndependentAxis(self.prior, 1.0 / self.rate_hz, self.twin.force_limits,
-                                     self.bandwidth, feedforward=False)
-        recording = simulate(self.twin, controller, program.reference(),
-                             control_rate_hz=self.rate_hz)
-        if recording.fault is not None:
-            raise RunFaultError("identification run", recording.fault)
+    def loops(self, feedforward: bool = False) -> IndependentAxis:
+        """The independent PID loops tuned from the nameplate values (``prior``)."""
+        return IndependentAxis(self.prior, 1.0 / self.rate_hz, self.twin.force_limits,
+                               self.bandwidth, feedforward=feedforward)
+
+    def run(self, program: Program, name: str) -> Recording:
+        """Runs ``program`` (the run ``name``) under the independent PID loops; refuses
+        saturated or faulted runs."""
+        recording = self.record(name, self.loops(), program.reference(), "identification run")
         if saturated_time(recording.force, self.twin.force_limits, 1.0 / self.rate_hz) > 0.0:
             raise SaturationError("a motor saturated during an identification run")
         return recording
+
+    def record(self, name: str, controller: Any, reference: Reference, what: str) -> Recording:
+        """The run ``name`` of ``controller`` along ``reference``: the logged one when the
+        bench has ``logs``, else run on the twin (``what`` names a fault), kept in
+        ``captured``."""
+        if self.logs is not None:
+            return self.logs.recording(name, reference)
+        recording = simulate(self.twin, controller, reference, control_rate_hz=self.rate_hz)
+        if recording.fault is not None:
+            raise RunFaultError(what, recording.fault)
+        if self.captured is not None:
+            self.captured[name] = Captured(controller, recording)
+        return recording
+
+    def simulated(self, twin: GantryTwin, **changes: Any) -> Bench:
+        """This bench on ``twin``, running every run there, keeping none (``changes``: other
+        fields)."""
+        return dataclasses.replace(self, twin=twin, logs=None, captured=None, **changes)
 
     def signals(self, recording: Recording) -> Signals:
         """What the fits see of ``recording``, averaged over ``interval`` ticks; with a

@@ -78,7 +78,7 @@ def _run(bench: Bench, experiment: Experiment, ledger: Ledger, noise: bool
     """One experiment: its run, its fits, and (``noise``) the jackknife over its windows
     and its sensitivities to the values it takes from earlier experiments."""
     program = experiment.program(bench)
-    recording = bench.run(program)
+    recording = bench.run(program, experiment.run_name)
     signals = bench.signals(recording)
     known = dict(ledger.values)
     first = Selection()
@@ -167,8 +167,7 @@ def _exact_pass(bench: Bench, params: GantryParameters, noise: bool
     (the twin has no detent)."""
     realism = bench.twin.realism.only(("drive", "saturation"))
     twin = GantryTwin(params, realism=realism, seed=0)  # no encoder noise to seed
-    _, ledger, found = _pass(dataclasses.replace(bench, twin=twin, compensation=None), noise,
-                             None)
+    _, ledger, found = _pass(bench.simulated(twin, compensation=None), noise, None)
     return ledger, found
 
 

@@ -33,10 +33,12 @@ from gantry_twin.twin.app.cli_support import (
 from gantry_twin.twin.app.failures import identification_faults
 from gantry_twin.twin.app.progress import experiments_with_progress, with_progress
 
+from . import owned_commands as own
+from .bench import Bench
 from .campaign import EXPERIMENTS, Campaign, run_campaign
 from .comparison import comparison
 from .maps import MAP_SPEED_M_S, significance_lines
-from .session import campaign_bench, identify_machine_maps
+from .session import Runs, campaign_bench, identify_machine_maps
 
 __all__ = ["COMMANDS", "cmd_demo", "cmd_identify", "cmd_report", "cmd_validate",
            "identify_with_progress"]
@@ -47,7 +49,10 @@ def identify_with_progress(params: GantryParameters, realism: Realism = EXACT,
                            ) -> Campaign:
     """Runs the campaign with a progress bar on stderr; ``compensation``: detent and
     friction maps identified first, which the estimators then take into account."""
-    bench = campaign_bench(params, realism, seed, compensation)
+    return _campaign_with_progress(campaign_bench(params, realism, seed, compensation))
+
+
+def _campaign_with_progress(bench: Bench) -> Campaign:
     with identification_faults():
         return with_progress(len(EXPERIMENTS), "identification", "experiment",
                              lambda done: run_campaign(bench, progress=done))
@@ -72,17 +77,26 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_identify(args: argparse.Namespace) -> int:
     check_outputs(args)
+    if args.map is not None and args.from_logs is None:
+        raise InputError("--map maps the columns of --from-logs: give --from-logs DIR")
+    if args.export_program is not None:
+        return own.cmd_export(args)
+    if args.from_logs is not None:
+        return own.cmd_from_logs(args)
     params = machine_params(args.params)
     machine = realism_options(args)
+    runs: Runs | None = {} if args.save_logs is not None else None
     maps = None
     if args.save_compensation is not None or machine["realism"].active:
         with identification_faults():
-            maps, document = _identify_maps(args, params, machine)
+            maps, document = _identify_maps(args, params, machine, runs)
+    bench = campaign_bench(params, **machine, compensation=maps, captured=runs)
     try:
-        campaign = identify_with_progress(params, **machine,
-                                          compensation=maps)
+        campaign = _campaign_with_progress(bench)
     except interrupt.Interrupted as stop:
         return write_partial_campaign(args, stop)
+    if runs is not None:
+        own.write_logs(args.save_logs, runs, bench)
     result = comparison(campaign, params)
     tables.print_identification(result)
     if maps is not None:
@@ -104,12 +118,20 @@ _TRAVERSE = f"{MAP_SPEED_M_S * 1e3:g} mm/s"
 
 
 def _identify_maps(args: argparse.Namespace, params: GantryParameters,
-                   machine: dict[str, Any]) -> tuple[Compensation, dict[str, Any]]:
+                   machine: dict[str, Any], runs: Runs | None = None
+                   ) -> tuple[Compensation, dict[str, Any]]:
     """The detent and friction traverses (loops tuned from the nameplate values), first:
     the campaign's estimators then take the maps into account."""
+    return report_maps(args, lambda: identify_machine_maps(params, **machine, captured=runs))
+
+
+def report_maps(args: argparse.Namespace,
+                identify: Callable[[], tuple[Compensation, dict[str, Any]]]
+                ) -> tuple[Compensation, dict[str, Any]]:
+    """The maps ``identify`` finds, printed, and written to ``--save-compensation``."""
     print(f"detent and friction maps (traverses at {_TRAVERSE} forth and back), friction "
           "dynamics (moves at 0.25-16 mm/s):", flush=True)
-    compensation, document = identify_machine_maps(params, **machine)
+    compensation, document = identify()
     tables.print_maps(document)
     if args.save_compensation is not None:
         write_output(args.save_compensation, lambda path: save_compensation(
@@ -145,6 +167,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from .validation import validate_model
 
     check_outputs(args)
+    if args.from_logs is not None:
+        return own.cmd_validate_logs(args)
+    if args.map is not None:
+        raise InputError("--map maps the columns of --from-logs: give --from-logs DIR")
     machine = machine_params(args.params)
     model = believed_params(args) or identify_with_progress(machine).identified
     result = validate_model(machine, model)

@@ -24,6 +24,7 @@ at a time (the jackknife of ``uncertainty``) and with each known value nudged
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -72,6 +73,13 @@ class Experiment:
     program: Callable[[Bench], Program]
     fit: Callable[[Bench, Program, Signals, Known, Selection], Fitted]
     windows: tuple[tuple[str, ...], tuple[int, ...]]
+
+    @property
+    def run_name(self) -> str:
+        """The name of its run (its exported program's and its log's file), for example
+        ``exp1_y_constant_velocity``."""
+        number, _, title = self.name.partition(":")
+        return "exp" + number.strip() + "_" + re.sub(r"[^a-z0-9]+", "_", title.lower()).strip("_")
 
     def groups(self, program: Program) -> int:
         """How many windows the fits use in ``program``."""

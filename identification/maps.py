@@ -31,11 +31,8 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from gantry_twin.controllers import IndependentAxis
 from gantry_twin.controllers.compensation import AXES, Compensation, DetentMap, FrictionMap
 from gantry_twin.controllers.setpoint import Reference
-from gantry_twin.twin import simulate
-from gantry_twin.twin.supervision import RunFaultError
 
 from .bench import Bench
 from .spectral import LEVEL, harmonic_p_value, strongest_peak
@@ -213,11 +210,8 @@ def identify_maps(bench: Bench) -> MapFits:
     tests: dict[str, dict[str, dict[str, Any]]] = {"cogging": {}, "friction": {}}
     for moving, axes in (((True, True, False), (0, 1)), ((False, False, True), (2,))):
         reference = _traverse(stroke, bench.rate_hz, moving)
-        controller = IndependentAxis(bench.prior, 1.0 / bench.rate_hz, bench.twin.force_limits,
-                                     bench.bandwidth)
-        recording = simulate(bench.twin, controller, reference, control_rate_hz=bench.rate_hz)
-        if recording.fault is not None:
-            raise RunFaultError("map traverse", recording.fault)
+        recording = bench.record(f"traverse_{'y' if moving[2] else 'x'}",
+                                 bench.loops(feedforward=True), reference, "map traverse")
         for i in axes:
             grid, forth, back = _passes(recording.position[:, i], recording.force[:, i],
                                         recording.velocity[:, i], stroke)

@@ -46,6 +46,8 @@ _ACCEL = 0.2
 _CRUISE_S = 0.3
 _HOLD_S = 0.1
 _INTERVAL = 10
+_AXES_NAME = {(0, 1): "x", (2,): "y"}
+"""The run names' axes: X1 and X2 together, Y."""
 _LOWPASS = scipy.signal.butter(4, 300.0, fs=10_000.0, output="sos")
 
 
@@ -120,7 +122,7 @@ def identify_friction_dynamics(bench: Bench, levels: tuple[float, float, float])
     for axes in ((0, 1), (2,)):
         springs = bristles(bench, axes)
         program = _program(bench, axes)
-        recording = bench.run(program)
+        recording = bench.run(program, f"presliding_{_AXES_NAME[axes]}")
         signals = bench.signals_at(recording, _INTERVAL)
         # Zero-phase low-pass of the encoder before differencing: the counts' noise would
         # otherwise move the bristle state at rest (|dq| relaxes it) and bias sigma0 low.

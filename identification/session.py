@@ -4,7 +4,7 @@ maps first (when it has them), then the campaign that takes them into account.""
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, MutableMapping
 from typing import Any
 
 from gantry_twin.controllers.compensation import Compensation
@@ -12,12 +12,15 @@ from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism
 from gantry_twin.twin.machine import GantryTwin, resolve_seed
 
-from .bench import Bench
+from .bench import Bench, Captured
 from .campaign import Campaign, run_campaign
 from .presliding import identify_compensation
 
 __all__ = ["NOISY_ENCODER_INTERVAL", "Identification", "campaign_bench", "identify",
            "identify_machine_maps"]
+
+Runs = MutableMapping[str, Captured]
+"""Runs kept by name (``Bench.captured``)."""
 
 NOISY_ENCODER_INTERVAL = 20
 """Ticks averaged per fitted sample when the encoders are noisy (2 ms at 10 kHz), as an
@@ -42,22 +45,28 @@ class Identification:
 
 
 def identify_machine_maps(params: GantryParameters, realism: Realism = EXACT,
-                     seed: int | None = None) -> tuple[Compensation, dict[str, Any]]:
+                          seed: int | None = None, captured: Runs | None = None
+                          ) -> tuple[Compensation, dict[str, Any]]:
     """The detent and friction traverses (``maps.MAP_SPEED_M_S`` forth and back) and the
     friction dynamics (moves at 0.25-16 mm/s) on the twin of ``params``, loops tuned from
-    the nameplate values: the maps and their JSON document."""
+    the nameplate values: the maps and their JSON document (each run kept in
+    ``captured``)."""
     twin = GantryTwin(params, realism=realism, seed=seed)
-    return identify_compensation(Bench(twin, params.L_b, params.L_h, drive=realism.drive))
+    return identify_compensation(Bench(twin, params.L_b, params.L_h, drive=realism.drive,
+                                       captured=captured))
 
 
 def campaign_bench(params: GantryParameters, realism: Realism = EXACT, seed: int | None = None,
-                   compensation: Compensation | None = None) -> Bench:
+                   compensation: Compensation | None = None, captured: Runs | None = None
+                   ) -> Bench:
     """The bench the campaign runs on: the twin of ``params`` with ``realism``, noisy
     encoders averaged (:data:`NOISY_ENCODER_INTERVAL`), the drives' force-loop bandwidth
-    and delay known (their settings, like their ratings), ``compensation`` taken out."""
+    and delay known (their settings, like their ratings), ``compensation`` taken out, each
+    run kept in ``captured``."""
     interval = 1 if realism.encoder is None else NOISY_ENCODER_INTERVAL
     return Bench(GantryTwin(params, realism=realism, seed=seed), params.L_b, params.L_h,
-                 interval=interval, compensation=compensation, drive=realism.drive)
+                 interval=interval, compensation=compensation, drive=realism.drive,
+                 captured=captured)
 
 
 def identify(params: GantryParameters = TABLE_I, realism: Realism = EXACT,

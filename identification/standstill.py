@@ -21,8 +21,6 @@ import numpy as np
 
 from gantry_twin.controllers import IndependentAxis
 from gantry_twin.controllers.setpoint import Reference
-from gantry_twin.twin import simulate
-from gantry_twin.twin.supervision import RunFaultError
 
 from .bench import Bench
 from .signals import applied_force
@@ -65,6 +63,15 @@ class _Excited:
         self._loops.reset()
         self._k = 0
 
+    def excitation(self, ticks: int) -> np.ndarray:
+        """The forces added to the loops' at each of ``ticks`` ticks, N, (ticks, 3)."""
+        out = np.zeros((ticks, 3))
+        signal = np.array(self._signal)
+        k = np.arange(ticks) - self._start
+        for i, sign in self._axes:
+            out[:, i] = np.where(k >= 0, sign * signal[k % len(signal)], 0.0)
+        return out
+
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         forces = list(self._loops.update(ref, meas))
         k = self._k - self._start
@@ -85,12 +92,9 @@ def bristles(bench: Bench, axes: Sequence[int]) -> dict[int, tuple[float, float]
     zeros = np.zeros((ticks, 3))
     reference = Reference(np.arange(ticks) / rate, zeros, zeros.copy(), zeros.copy(), 0.0,
                           (ticks - 1) / rate)
-    loops = IndependentAxis(bench.prior, 1.0 / rate, bench.twin.force_limits, bench.bandwidth,
-                            feedforward=False)
-    recording = simulate(bench.twin, _Excited(loops, axes, rate), reference,
-                         control_rate_hz=rate)
-    if recording.fault is not None:
-        raise RunFaultError("standstill excitation", recording.fault)
+    recording = bench.record(f"standstill_{'y' if 2 in axes else 'x'}",
+                             _Excited(bench.loops(), axes, rate), reference,
+                             "standstill excitation")
     force = (recording.force if bench.drive is None
              else applied_force(recording.force, bench.drive, 1.0 / rate))
     # The force of a tick acts over its interval: pair it with the mid-interval position.

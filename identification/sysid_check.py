@@ -223,7 +223,7 @@ def sysid_cross_check(bench: Bench, truth: GantryParameters, fixed: GantryParame
     clock = time.perf_counter()
     logging.getLogger("absl").setLevel(logging.ERROR)
     program = excitation(bench, cycles)
-    recording = bench.run(program)
+    recording = bench.run(program, "sysid")
     start = {k: v * (1.0 + perturbation * (-1.0) ** i)
              for i, (k, v) in enumerate(_fitted_values(truth).items())}
     fitted = start

@@ -346,3 +346,21 @@ def identification_markdown(result: dict[str, Any]) -> str:
         lines.append(f"| {key} | {row['true']:.6g} | {row['identified']:.6g} | "
                      f"{_relative(row['rel_error'])} | {cells} | {row['source']} |")
     return "\n".join(lines) + "\n"
+
+
+def print_logged_identification(result: dict[str, Any]) -> None:
+    """``gantry-twin identify --from-logs``: every value with its uncertainty (no true
+    values: a logged machine has none), then each experiment's fits and their residuals."""
+    def rows(entries: dict[str, Any]) -> list[tuple[str, ...]]:
+        return [(key, f"{row['identified']:.6g}", *_uncertainty_cells(row)[:3], row["source"])
+                for key, row in entries.items()]
+
+    header = ("identified", "std error", "bias bound", "95 % interval", "from")
+    print_table(rows(result["parameters"]), header=("parameter", *header))
+    print("\nmeasured directly:")
+    print_table(rows(result["measured"]), header=("quantity", *header))
+    print("\nfits (residual RMS in the fitted quantity's unit, N or N m):")
+    print_table([(name, fit, f"{entry['residual_rms']:.4g}", str(entry["samples"]))
+                 for name, experiment in result["experiments"].items()
+                 for fit, entry in experiment["fits"].items()],
+                header=("experiment", "fit", "residual RMS", "samples"))
