@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # the one list of the API: a line per name, from its home module
     from gantry_twin.controllers import CONTROLLERS as CONTROLLERS
     from gantry_twin.controllers import DEFAULT_BANDWIDTH as DEFAULT_BANDWIDTH
+    from gantry_twin.controllers import IndependentAxis as IndependentAxis
     from gantry_twin.controllers import PID as PID
     from gantry_twin.controllers import AxisFeedforward as AxisFeedforward
     from gantry_twin.controllers import Bandwidth as Bandwidth
@@ -69,6 +70,8 @@ if TYPE_CHECKING:  # the one list of the API: a line per name, from its home mod
     from gantry_twin.identification import Identification as Identification
     from gantry_twin.identification import identify as identify
     from gantry_twin.identification import run_campaign as run_campaign
+    from gantry_twin.identification.bench import Captured as Captured
+    from gantry_twin.identification.bench import Logged as Logged
     from gantry_twin.identification.experiments import ExperimentResult as ExperimentResult
     from gantry_twin.identification.fit import Estimate as Estimate
     from gantry_twin.identification.fit import Fit as Fit

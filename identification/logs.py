@@ -295,7 +295,8 @@ def _on_ticks(path: pathlib.Path, columns: dict[str, np.ndarray], reference: Ref
 
 def _clock_offset(time: np.ndarray, logged: np.ndarray, reference: Reference) -> float:
     """The constant offset of the log's clock (starting at 0) that lays its set-points on
-    the program's, s: least squares over +-3 log periods, to a hundredth of one."""
+    the program's, s: least squares over +-3 log periods, to a hundredth of one (none
+    where the set-points stand still)."""
     period = float(np.median(np.diff(time)))
     inside = time < reference.time[-1] - 4.0 * period
 
@@ -307,6 +308,9 @@ def _clock_offset(time: np.ndarray, logged: np.ndarray, reference: Reference) ->
     best = 0.0
     for width in (3.0, 0.1):  # a tenth of a period over +-3, then a hundredth around it
         candidates = best + np.linspace(-width, width, 61) * period
-        best = float(candidates[int(np.argmin([misfit(c) for c in candidates]))])
+        misfits = np.array([misfit(c) for c in candidates])
+        if np.ptp(misfits) <= 1e-12 * (1.0 + np.max(misfits)):
+            return best  # the set-points do not move (a standstill run): the clock's own
+        best = float(candidates[int(np.argmin(misfits))])
     return best
 

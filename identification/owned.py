@@ -12,6 +12,8 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from gantry_twin.controllers.compensation import Compensation
 from gantry_twin.models import GantryParameters
 from gantry_twin.models.realism import EXACT
@@ -21,11 +23,18 @@ from .bench import Bench
 from .campaign import Campaign, run_campaign
 from .comparison import SUM_LABELS, estimate_row
 from .experiments import EXPERIMENTS
+from .fit import Fit
 from .logs import Logs, Machine
 from .presliding import identify_compensation
 from .session import NOISY_ENCODER_INTERVAL, Runs
 
-__all__ = ["exported_runs", "logged_bench", "logged_result", "stated_machine"]
+__all__ = ["POOR_FIT", "exported_runs", "logged_bench", "logged_result", "poor_fits",
+           "stated_machine"]
+
+POOR_FIT = 0.9
+"""A fit whose residual RMS is above this fraction of its target's RMS (it explains less
+than a fifth of the target's power) is poor: its values are reported, and flagged.
+The campaign's fits on logs of the twin under the paper's phenomena stay below 0.7."""
 
 
 def exported_runs(prior: GantryParameters, runs: Runs) -> Bench:
@@ -73,7 +82,22 @@ def logged_result(campaign: Campaign, logs: Logs) -> dict[str, Any]:
     runs = {e.name: e.run_name for e in EXPERIMENTS}
     experiments = {result.name: {
         "log": str(logs.used[runs[result.name]]),
-        "fits": {fit: {"residual_rms": entry.residual_rms, "samples": entry.samples}
-                 for fit, entry in result.fits.items()}} for result in campaign.experiments}
+        "fits": {fit: _fit_row(entry) for fit, entry in result.fits.items()}}
+        for result in campaign.experiments}
     return {"parameters": parameters, "measured": measured, "experiments": experiments,
             "wall_time_s": campaign.wall_time_s}
+
+
+def _fit_row(fit: Fit) -> dict[str, Any]:
+    target = float(np.sqrt(np.mean(fit.target**2))) if len(fit.target) else 0.0
+    relative = fit.residual_rms / target if target > 0.0 else float("inf")
+    return {"residual_rms": fit.residual_rms, "relative_residual": relative,
+            "samples": fit.samples, "poor": bool(relative > POOR_FIT)}
+
+
+def poor_fits(result: dict[str, Any]) -> list[str]:
+    """One line per poor fit of :func:`logged_result`'s ``result``."""
+    return [f"{name}: the fit of {fit} leaves {entry['relative_residual']:.0%} of its target "
+            f"unexplained (above {POOR_FIT:.0%}): a poor fit, its values doubtful"
+            for name, experiment in result["experiments"].items()
+            for fit, entry in experiment["fits"].items() if entry["poor"]]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import pathlib
+import sys
 from collections.abc import Callable, Iterator
 
 from gantry_twin.models import save_parameters
@@ -17,7 +18,7 @@ from gantry_twin.twin.app.progress import with_progress
 from .bench import Bench
 from .campaign import EXPERIMENTS, run_campaign
 from .logs import LogError, Logs, Machine, read_column_map, read_machine
-from .owned import exported_runs, logged_bench, logged_result, stated_machine
+from .owned import exported_runs, logged_bench, logged_result, poor_fits, stated_machine
 from .presliding import identify_compensation
 from .programs import export_programs, save_logs
 from .session import Runs
@@ -77,6 +78,8 @@ def cmd_from_logs(args: argparse.Namespace) -> int:
     if document is not None:
         result["compensation"] = document
     tables.print_logged_identification(result)
+    for line in poor_fits(result):
+        print(f"gantry-twin: {line}", file=sys.stderr)
     if args.json is not None:
         write_json(args.json, result)
     if args.save_params is not None:

@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 
-from gantry_twin.controllers.compensation import Compensation
 from gantry_twin.models import GantryParameters
 from gantry_twin.twin import GantryTwin, simulate
 
@@ -46,20 +45,20 @@ class _Replay:
 
 
 def replay_errors(params: GantryParameters, logs: Logs, machine: Machine,
-                  compensation: Compensation | None = None) -> dict[str, dict[str, Any]]:
-    """Per logged experiment: the twin of ``params`` (with ``machine``'s drives) driven by
-    its commanded forces, ``rms_um`` and ``peak_um`` of its encoders from the logged ones,
-    the ``axis`` where the peak is, and the ``fault`` that stopped the replay, if any.
-
-    ``compensation`` is unused by the replay (the logged forces already hold what the
-    drive fed forward); it is accepted so a twin's files go together."""
-    del compensation
+                  names: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
+    """Per logged experiment (those ``names`` says, or all): the twin of ``params`` (with
+    ``machine``'s drives) driven by its commanded forces, ``rms_um`` and ``peak_um`` of its
+    encoders from the logged ones, the ``axis`` where the peak is, and the ``fault`` that
+    stopped the replay, if any. (The logged forces hold whatever the drive fed forward:
+    the twin needs no compensation file to replay them.)"""
     realism = machine.realism
     twin = GantryTwin(params, realism=realism)
     bench = Bench(twin, machine.rail_spacing or params.L_b,
                   machine.payload_length or params.L_h, prior=params)
     out = {}
     for experiment in EXPERIMENTS:
+        if names is not None and experiment.name not in names:
+            continue
         reference = experiment.program(bench).reference()
         logged = logs.recording(experiment.run_name, reference)
         replayed = simulate(twin, _Replay(logged.force), reference,

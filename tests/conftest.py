@@ -88,3 +88,35 @@ def _one_exact_campaign_per_worker() -> Iterator[None]:
             if getattr(module, "run_campaign", None) is compute:
                 patch.setattr(module, "run_campaign", run_campaign)
         yield
+
+
+UNTUNED_REALISM = """
+# Every phenomenon on, none at the paper's values.
+[base]
+frequency_hz = 45.0
+modal_mass = 250.0
+damping_ratio = 0.03
+[cogging]
+amplitude = [11.0, 6.0, 4.0]
+pitch = 0.032
+phase = [0.7, 2.9, 5.1]
+[friction]
+amplitude = 0.12
+wavelength = 0.07
+phase = [1.0, 3.3, 0.2]
+[lugre]
+bristle_stiffness = 6e6
+bristle_damping = 2000.0
+static_ratio = 1.4
+stribeck_velocity = 3e-3
+[encoder]
+resolution = 5e-8
+noise = 2e-8
+[drive]
+bandwidth_hz = 800.0
+delay_ticks = 1
+[saturation]
+peak_force = [1500.0, 1500.0, 800.0]
+"""
+"""A realism file none of the defaults was tuned for: every phenomenon on, none at the
+paper's values (learning and logs tests)."""

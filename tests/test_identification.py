@@ -192,8 +192,9 @@ def test_simplified_model_matches_the_twin_under_pid(table_i: Campaign) -> None:
 
 def test_identify_cli_round_trips_the_parameters(tmp_path: pathlib.Path,
                                                  capsys: pytest.CaptureFixture[str]) -> None:
-    out, saved = tmp_path / "id.json", tmp_path / "identified.toml"
-    assert main(["identify", "--json", str(out), "--save-params", str(saved)]) == 0
+    out, saved, logs = tmp_path / "id.json", tmp_path / "identified.toml", tmp_path / "logs"
+    assert main(["identify", "--json", str(out), "--save-params", str(saved),
+                 "--save-logs", str(logs)]) == 0
     payload = json.loads(out.read_text())
     assert set(payload["parameters"]) == set(GantryParameters.symbols())
     for row in payload["parameters"].values():
@@ -205,6 +206,13 @@ def test_identify_cli_round_trips_the_parameters(tmp_path: pathlib.Path,
     assert identified.m_h == pytest.approx(payload["parameters"]["m_h"]["identified"])
     text = capsys.readouterr().out
     assert "eq. (21)" in text and "std error" in text and "95 % interval" in text
+    assert "wrote 7 logs and machine.toml" in text
+    logged = tmp_path / "logged.json"  # the twin's logs identified: the same values
+    assert main(["identify", "--from-logs", str(logs), "--json", str(logged)]) == 0
+    rows = json.loads(logged.read_text())["parameters"]
+    assert {k: r["identified"] for k, r in rows.items()} == {
+        k: r["identified"] for k, r in payload["parameters"].items()}
+    assert "residual RMS" in capsys.readouterr().out
     overlay = tmp_path / "validate.rrd"
     for command in (["run", "p2p-sync", "--params", str(saved)],
                     ["compare", "p2p-sync", "--model-params", str(saved)],

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import UNTUNED_REALISM
 
 from gantry_twin.cli import main
 from gantry_twin.controllers.feedforward import FeedforwardFileError, load_feedforward
@@ -37,34 +38,6 @@ settle_window = 1e-6
 dwell = 0.05
 """
 
-REALISM = """
-# Every phenomenon on, none at the paper's values.
-[base]
-frequency_hz = 45.0
-modal_mass = 250.0
-damping_ratio = 0.03
-[cogging]
-amplitude = [11.0, 6.0, 4.0]
-pitch = 0.032
-phase = [0.7, 2.9, 5.1]
-[friction]
-amplitude = 0.12
-wavelength = 0.07
-phase = [1.0, 3.3, 0.2]
-[lugre]
-bristle_stiffness = 6e6
-bristle_damping = 2000.0
-static_ratio = 1.4
-stribeck_velocity = 3e-3
-[encoder]
-resolution = 5e-8
-noise = 2e-8
-[drive]
-bandwidth_hz = 800.0
-delay_ticks = 1
-[saturation]
-peak_force = [1500.0, 1500.0, 800.0]
-"""
 
 
 def _mass_spring(mass: float, damping: float, stiffness: float) -> np.ndarray:
@@ -150,7 +123,7 @@ def learned(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
     """Per-axis ILC on independent: a realism and a move it was never tuned for."""
     folder = tmp_path_factory.mktemp("ilc")
     (folder / "move.toml").write_text(MOVE)
-    (folder / "realism.toml").write_text(REALISM)
+    (folder / "realism.toml").write_text(UNTUNED_REALISM)
     out = folder / "learn.json"
     code = main(["learn", str(folder / "move.toml"), "--controller", "independent",
                  "--ilc", "per-axis", "--trials", "10", "--realism",

@@ -10,7 +10,7 @@ import re
 
 import numpy as np
 import pytest
-from conftest import other_machine
+from conftest import UNTUNED_REALISM, other_machine
 
 from gantry_twin.cli import main
 from gantry_twin.identification.bench import Captured
@@ -18,8 +18,9 @@ from gantry_twin.identification.campaign import Campaign, run_campaign
 from gantry_twin.identification.logs import LogError, Logs, read_column_map, read_machine
 from gantry_twin.identification.owned import logged_bench, stated_machine
 from gantry_twin.identification.programs import PROGRAM_COLUMNS, save_logs
-from gantry_twin.identification.session import campaign_bench
+from gantry_twin.identification.session import campaign_bench, identify_machine_maps
 from gantry_twin.models import TABLE_I, GantryParameters, save_parameters
+from gantry_twin.models.realism import parse_realism
 from gantry_twin.twin import get_scenario
 
 _SYMBOLS = [k for k in GantryParameters.symbols() if k not in ("L_b", "L_h")]
@@ -34,6 +35,30 @@ def direct(tmp_path_factory: pytest.TempPathFactory) -> tuple[Campaign, pathlib.
     folder = tmp_path_factory.mktemp("logs")
     save_logs(runs, stated_machine(bench), folder)
     return campaign, folder
+
+
+
+
+def test_under_a_realism_never_tuned_for_the_logs_give_maps_and_values_exactly(
+        tmp_path: pathlib.Path) -> None:
+    """The maps' runs and the first pass on a gantry and a realism none of the defaults was
+    tuned for, as logs, then from them: the maps, the LuGre constants and every value to
+    the last digit."""
+    (tmp_path / "realism.toml").write_text(UNTUNED_REALISM)
+    realism = parse_realism(str(tmp_path / "realism.toml"))
+    runs: dict[str, Captured] = {}
+    compensation, _ = identify_machine_maps(other_machine(), realism, 4, captured=runs)
+    bench = campaign_bench(other_machine(), realism, 4, compensation, captured=runs)
+    direct = run_campaign(bench, bias=False)
+    save_logs(runs, stated_machine(bench), tmp_path / "logs")
+    assert len(runs) == 13 and {"traverse_x", "standstill_y", "presliding_x"} <= set(runs)
+    logs = Logs(tmp_path / "logs")
+    logged, document = logged_bench(logs, read_machine(logs.folder), TABLE_I)
+    assert document is not None and logged.compensation == compensation
+    again = run_campaign(logged, bias=False)
+    for key in _SYMBOLS:
+        assert again.estimates[key].value == pytest.approx(direct.estimates[key].value,
+                                                           rel=1e-9, abs=1e-12), key
 
 
 def _from(folder: pathlib.Path, column_map: pathlib.Path | None = None) -> Campaign:
@@ -186,17 +211,34 @@ def test_validate_from_logs_shows_a_wrong_payload(direct: tuple[Campaign, pathli
     from gantry_twin.identification.replay import replay_errors
 
     campaign, folder = direct
-    machine = read_machine(folder)
-    right = replay_errors(campaign.identified, Logs(folder), machine)
-    heavy = dataclasses.replace(campaign.identified, m_h=1.2 * campaign.identified.m_h)
-    wrong = replay_errors(heavy, Logs(folder), machine)
-    assert all(row["fault"] is None and row["rms_um"] < 20.0 for row in right.values())
-    for name in ("2: Y constant acceleration", "1: Y constant velocity",
-                 "4: X1, X2 constant acceleration"):
-        assert wrong[name]["rms_um"] > 100.0 * max(right[name]["rms_um"], 0.01), name
     save_parameters(campaign.identified, tmp_path / "twin.toml")
     out = tmp_path / "replay.json"
     assert main(["validate", "--from-logs", str(folder), "--params", str(tmp_path / "twin.toml"),
                  "--json", str(out)]) == 0
     assert "2: Y constant acceleration" in capsys.readouterr().out
-    assert set(json.loads(out.read_text())) == set(right)
+    right = json.loads(out.read_text())
+    assert len(right) == 7
+    assert all(row["fault"] is None and row["rms_um"] < 20.0 for row in right.values())
+    excited = ("2: Y constant acceleration", "1: Y constant velocity",
+               "4: X1, X2 constant acceleration")
+    heavy = dataclasses.replace(campaign.identified, m_h=1.2 * campaign.identified.m_h)
+    wrong = replay_errors(heavy, Logs(folder), read_machine(folder), excited)
+    assert set(wrong) == set(excited)
+    for name in excited:
+        assert wrong[name]["rms_um"] > 100.0 * max(right[name]["rms_um"], 0.01), name
+
+
+def test_a_fit_that_explains_little_of_its_target_is_reported_poor() -> None:
+    """A regressor the target does not follow (a log of noise, say) is flagged, with one
+    line naming the experiment and the fit; a fit that explains its target is not."""
+    from gantry_twin.identification.fit import least_squares
+    from gantry_twin.identification.owned import _fit_row, poor_fits
+
+    rng = np.random.default_rng(2)
+    v = rng.uniform(-1.0, 1.0, 500)
+    good = least_squares({"c_g": v}, 14.5 * v + rng.normal(0.0, 0.1, v.size))
+    noise = least_squares({"c_g": v}, rng.normal(0.0, 1.0, v.size))
+    result = {"experiments": {"1: Y constant velocity": {"fits": {
+        "Fy": _fit_row(noise), "Fy again": _fit_row(good)}}}}
+    lines = poor_fits(result)
+    assert len(lines) == 1 and lines[0].startswith("1: Y constant velocity: the fit of Fy ")

@@ -88,6 +88,16 @@ def _call_get_state(typingctx, function, model, data, state, spec):  # type: ign
 
 
 @numba.njit(cache=True)
+def _arm(context: np.ndarray, substeps: int) -> None:  # pragma: no cover (compiled)
+    """A step starts: the control tick is due at its first stage when it is the tick's
+    first step (``substeps`` steps per tick; 0: no tick)."""
+    if substeps:
+        if context[SUBSTEP] == 0:
+            context[PENDING] = 1
+        context[SUBSTEP] = (context[SUBSTEP] + 1) % substeps
+
+
+@numba.njit(cache=True)
 def physics_steps(functions: np.ndarray, pointers: np.ndarray, steps: int, sliding: np.ndarray,
                   checks: np.ndarray, context: np.ndarray) -> int:  # pragma: no cover (compiled)
     """Up to ``steps`` physics steps in C: the exact Coulomb law's hot path, the control
@@ -114,10 +124,7 @@ def physics_steps(functions: np.ndarray, pointers: np.ndarray, steps: int, slidi
     velocity = _doubles(qvel)
     substeps = context[SUBSTEPS]
     for i in range(steps):
-        if substeps:
-            if context[SUBSTEP] == 0:
-                context[PENDING] = 1
-            context[SUBSTEP] = (context[SUBSTEP] + 1) % substeps
+        _arm(context, substeps)
         if saved:
             _call_get_state(get_state, model, data, saved, spec)
         _call_model_data(step, model, data)
@@ -151,10 +158,7 @@ def lugre_steps(functions: np.ndarray, pointers: np.ndarray, steps: int, lugre: 
     step, model, data = functions[0], pointers[0], pointers[1]
     substeps = context[SUBSTEPS]
     for i in range(steps):
-        if substeps:
-            if context[SUBSTEP] == 0:
-                context[PENDING] = 1
-            context[SUBSTEP] = (context[SUBSTEP] + 1) % substeps
+        _arm(context, substeps)
         lugre_start(lugre, qpos)
         _call_model_data(step, model, data)
         lugre_carry(lugre, qpos, qvel, dofs)

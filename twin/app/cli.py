@@ -151,6 +151,12 @@ def _add_sweep(sub: Any) -> None:
                             "(this machine only)")
 
 
+def _add_logs(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--from-logs", metavar="DIR", help=what)
+    parser.add_argument("--map", metavar="MAP.toml",
+                        help="the drive's column names and units for --from-logs")
+
+
 def _add_frf(sub: Any) -> None:
     frf = _command(sub, "frf", "plant and loops measured in the frequency domain",
                    frequency.cmd_frf, model=True, json_help="write modes, loops and margins")
@@ -231,11 +237,8 @@ def build_parser(handed: Mapping[str, Command]) -> _Parser:
     identify.add_argument("--export-program", metavar="DIR",
                           help="write every identification run's program for a real drive, "
                                "with a README.txt of what to run and log, and stop")
-    identify.add_argument("--from-logs", metavar="DIR",
-                          help="identify the machine a drive's scope logged (one file per "
-                               "run, as --export-program's README says)")
-    identify.add_argument("--map", metavar="MAP.toml",
-                          help="the drive's column names and units for --from-logs")
+    _add_logs(identify, "identify the machine a drive's scope logged (one file per run, as "
+                        "--export-program's README says)")
     identify.add_argument("--save-logs", metavar="DIR",
                           help="write each run as a drive's scope would have logged it")
     _add_viewer(identify)
@@ -246,11 +249,8 @@ def build_parser(handed: Mapping[str, Command]) -> _Parser:
     validate = _command(sub, "validate", "the simplified model against the twin (Fig. 3)",
                         handed["validate"], model=True, json_help="write the comparison as JSON")
     _add_viewer(validate)
-    validate.add_argument("--from-logs", metavar="DIR",
-                          help="replay a logged machine's experiments (identify --export-program"
-                               "'s runs) on the twin of --params: how far its encoders are")
-    validate.add_argument("--map", metavar="MAP.toml",
-                          help="the drive's column names and units for --from-logs")
+    _add_logs(validate, "replay a logged machine's experiments (identify --export-program's "
+                        "runs) on the twin of --params: how far its encoders are")
     report_cmd = _command(sub, "report", "the paper's figures as PNG files and an index page",
                           handed["report"])
     report_cmd.add_argument("--out", metavar="DIR", default="report",

@@ -360,7 +360,9 @@ def print_logged_identification(result: dict[str, Any]) -> None:
     print("\nmeasured directly:")
     print_table(rows(result["measured"]), header=("quantity", *header))
     print("\nfits (residual RMS in the fitted quantity's unit, N or N m):")
-    print_table([(name, fit, f"{entry['residual_rms']:.4g}", str(entry["samples"]))
+    print_table([(name, fit, f"{entry['residual_rms']:.4g}",
+                  f"{entry['relative_residual']:.3g}", str(entry["samples"]),
+                  "POOR" if entry["poor"] else "")
                  for name, experiment in result["experiments"].items()
                  for fit, entry in experiment["fits"].items()],
-                header=("experiment", "fit", "residual RMS", "samples"))
+                header=("experiment", "fit", "residual RMS", "of target", "samples", ""))
