@@ -33,6 +33,7 @@ import pathlib
 import queue
 import re
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -332,10 +333,16 @@ def _client(workers: int | None, scheduler: str | None, dashboard: bool,
         return
     n = workers or os.cpu_count() or 1
     try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               host="127.0.0.1",
-                               dashboard_address="127.0.0.1:8787" if dashboard else None,
-                               silence_logs=logging.ERROR)
+        with warnings.catch_warnings():
+            # The scheduler's HTTP server (health and metrics routes, dashboard or not)
+            # asks for port 8787 and takes a free one when another cluster holds it; its
+            # four-line warning would be the sweep's stderr.
+            warnings.filterwarnings("ignore", message="Port .* is already in use",
+                                    category=UserWarning)
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   host="127.0.0.1",
+                                   dashboard_address="127.0.0.1:8787" if dashboard else None,
+                                   silence_logs=logging.ERROR)
     except Exception as error:  # no temporary folder, no processes left, no free port
         raise _StopError(f"the local cluster did not start ({str(error)[:160]})") from None
     try:
