@@ -206,13 +206,8 @@ def test_identify_cli_round_trips_the_parameters(tmp_path: pathlib.Path,
     assert identified.m_h == pytest.approx(payload["parameters"]["m_h"]["identified"])
     text = capsys.readouterr().out
     assert "eq. (21)" in text and "std error" in text and "95 % interval" in text
-    assert "wrote 7 logs and machine.toml" in text
-    logged = tmp_path / "logged.json"  # the twin's logs identified: the same values
-    assert main(["identify", "--from-logs", str(logs), "--json", str(logged)]) == 0
-    rows = json.loads(logged.read_text())["parameters"]
-    assert {k: r["identified"] for k, r in rows.items()} == {
-        k: r["identified"] for k, r in payload["parameters"].items()}
-    assert "residual RMS" in capsys.readouterr().out
+    assert "wrote 7 logs and machine.toml" in text  # tests/test_logs.py reads them back
+    assert sorted(p.name for p in logs.iterdir())[0] == "exp1_y_constant_velocity.csv"
     overlay = tmp_path / "validate.rrd"
     for command in (["run", "p2p-sync", "--params", str(saved)],
                     ["compare", "p2p-sync", "--model-params", str(saved)],

@@ -19,7 +19,7 @@ from gantry_twin.identification.logs import LogError, Logs, read_column_map, rea
 from gantry_twin.identification.owned import logged_bench, stated_machine
 from gantry_twin.identification.programs import PROGRAM_COLUMNS, save_logs
 from gantry_twin.identification.session import campaign_bench, identify_machine_maps
-from gantry_twin.models import TABLE_I, GantryParameters, save_parameters
+from gantry_twin.models import TABLE_I, GantryParameters, load_parameters, save_parameters
 from gantry_twin.models.realism import parse_realism
 from gantry_twin.twin import get_scenario
 
@@ -242,3 +242,28 @@ def test_a_fit_that_explains_little_of_its_target_is_reported_poor() -> None:
         "Fy": _fit_row(noise), "Fy again": _fit_row(good)}}}}
     lines = poor_fits(result)
     assert len(lines) == 1 and lines[0].startswith("1: Y constant velocity: the fit of Fy ")
+
+
+def test_identify_from_logs_prints_and_writes_what_the_logs_give(
+        direct: tuple[Campaign, pathlib.Path], tmp_path: pathlib.Path,
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    """The command line's --from-logs: the table without true values, the fits' residuals,
+    the JSON and the parameter file (the campaign's first pass, for the suite's time)."""
+    import functools
+
+    from gantry_twin.identification import owned_commands
+
+    campaign, folder = direct
+    monkeypatch.setattr(owned_commands, "run_campaign",
+                        functools.partial(run_campaign, bias=False))
+    out, saved = tmp_path / "logged.json", tmp_path / "logged.toml"
+    assert main(["identify", "--from-logs", str(folder), "--json", str(out),
+                 "--save-params", str(saved)]) == 0
+    text = capsys.readouterr().out
+    assert "residual RMS" in text and "true" not in text.split("fits")[0]
+    payload = json.loads(out.read_text())
+    assert set(payload) == {"parameters", "measured", "experiments", "wall_time_s"}
+    assert payload["parameters"]["m_h"]["identified"] == campaign.estimates["m_h"].value
+    fits = payload["experiments"]["2: Y constant acceleration"]["fits"]
+    assert fits and not any(entry["poor"] for entry in fits.values())
+    assert load_parameters(saved).m_h == campaign.estimates["m_h"].value
