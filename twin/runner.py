@@ -20,10 +20,12 @@ the last bit (``tests/test_native.py``), chosen per run (``Recording.loop``):
 - ``native``: the same native hook and compiled physics, the tick Python's (a
   user's controller, realism that reads or delays in the tick, an injection),
   called from the native hook through a guarded ctypes function, once per tick;
-- ``python``: a Python hook, where a phenomenon acts at every stage (realism's
-  detent and friction forces, an injected force) or numba cannot compile; it
-  is armed per tick when no stage needs it (installed before the tick's first
-  step, it ticks and takes itself out).
+  in both, the built-in phenomena's forces at every stage (detent, ripple, LuGre:
+  ``plant.stage_forces``) are the native hook's too;
+- ``python``: a Python hook, where a force at every stage is Python's (a registered
+  phenomenon's, an injected one, realism over the exact Coulomb law) or numba
+  cannot compile; it is armed per tick when no stage needs it (installed before
+  the tick's first step, it ticks and takes itself out).
 """
 
 from __future__ import annotations
