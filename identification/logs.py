@@ -148,10 +148,12 @@ def read_machine(folder: pathlib.Path) -> Machine:
 def machine_toml(machine: Machine) -> str:
     """:class:`Machine` as ``machine.toml`` text (what ``--save-logs`` writes)."""
     lines = ["# What the owner states of the logged machine: geometry (a ruler), the ticks",
-             "# averaged per fitted sample, the drives' settings and ratings.",
-             f"rail_spacing_m = {machine.rail_spacing!r}",
-             f"payload_length_m = {machine.payload_length!r}",
-             f"interval = {machine.interval!r}"]
+             "# averaged per fitted sample, the drives' settings and ratings."]
+    for key, value in (("rail_spacing_m", machine.rail_spacing),
+                       ("payload_length_m", machine.payload_length),
+                       ("interval", machine.interval)):
+        if value is not None:  # TOML has no null: a key left out is "not stated"
+            lines.append(f"{key} = {value!r}")
     if machine.bar_tolerance is not None:
         lines.append(f"bar_tolerance = [{machine.bar_tolerance[0]!r}, "
                      f"{machine.bar_tolerance[1]!r}]")
