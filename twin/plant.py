@@ -46,13 +46,16 @@ __all__ = ["JOINTS", "STAGE", "AxisForces", "CommandDelay", "Encoders", "ForceLo
 STAGE = ("qpos1", "qpos2", "qposy", "dof1", "dof2", "dofy", "cogging", "amplitude1",
          "amplitude2", "amplitudey", "pitch", "phase1", "phase2", "phasey", "ripple",
          "ripple_amplitude", "ripple_wavelength", "ripple_phase1", "ripple_phase2",
-         "ripple_phasey", "c_g1", "c_g2", "c_y", "c_c1", "c_c2", "c_cy", "lugre")
+         "ripple_phasey", "c_g1", "c_g2", "c_y", "c_c1", "c_c2", "c_cy", "law")
 """The words of :class:`AxisForces`' compiled stage (``stage_forces``): the joints' qpos and
 dof indices, 1 with the detent force, its amplitudes (N), pitch (m) and phases (rad), 1 with
 the friction's ripple, its amplitude, wavelength (m) and phases (rad), the viscous (N s/m)
-and Coulomb (N) coefficients, 1 when LuGre friction acts (0: MuJoCo's soft friction)."""
+and Coulomb (N) coefficients, the friction law: 0 MuJoCo's soft friction (its
+``dof_frictionloss`` scaled by the ripple), 1 LuGre's (its force added here), 2 the exact
+Coulomb law (its force added by the Python hook)."""
 _COGGING, _AMPLITUDE, _PITCH, _PHASE = 6, 7, 10, 11
-_RIPPLE, _RAMP, _RWAVE, _RPHASE, _VISCOUS, _COULOMB, _LUGRE = 14, 15, 16, 17, 20, 23, 26
+_RIPPLE, _RAMP, _RWAVE, _RPHASE, _VISCOUS, _COULOMB, _LAW = 14, 15, 16, 17, 20, 23, 26
+_SOFT, _LUGRE_LAW, _PYTHON_LAW = 0.0, 1.0, 2.0
 
 
 @compiled
@@ -69,9 +72,9 @@ def stage_forces(stage: np.ndarray, lugre: np.ndarray, qpos: np.ndarray, qvel: n
         if stage[_RIPPLE]:
             change = ripple(q, stage[_RAMP], stage[_RWAVE], stage[_RPHASE + i]) - 1.0
             force -= stage[_VISCOUS + i] * change * qvel[dof]
-            if not stage[_LUGRE]:
+            if stage[_LAW] == _SOFT:
                 frictionloss[dof] = stage[_COULOMB + i] * (1.0 + change)
-        if stage[_LUGRE]:
+        if stage[_LAW] == _LUGRE_LAW:
             force += lugre_stage_force(lugre, i, q, qvel[dof])
         applied[dof] = force
 
@@ -158,9 +161,6 @@ class AxisForces:
         self._data = data
         self._frictionloss = model.dof_frictionloss
         self._coulomb = (params.c_c1, params.c_c2, params.c_cy)
-        self._viscous = (params.c_g1, params.c_g2, params.c_y)
-        self._cogging = cogging
-        self._friction = friction
         self._law = law
         self._staged = staged
         self.external: Callable[[float, int], float] | None = None
@@ -188,25 +188,17 @@ class AxisForces:
         """Writes this stage's forces; called at every control-callback invocation."""
         d = self._data
         qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
-        native = self.native()
-        if native is not None:
-            stage_forces(native[0], native[1], qpos, qvel, applied, self._frictionloss)
+        stage_forces(self._stage, self._lugre, qpos, qvel, applied, self._frictionloss)
+        if self.native() is not None:
             return
-        cogging, friction, external, law = (self._cogging, self._friction, self.external,
-                                            self._law)
-        staged = self._staged
+        # What only Python knows, added in the order the compiled part would have gone on.
+        exact = self._law if isinstance(self._law, IdealCoulomb) else None
+        staged, external = self._staged, self.external
         for i in range(3):
             q, dof = qpos[self._qpos[i]], self._dofs[i]
-            force = 0.0
-            if cogging is not None:
-                force = cogging.force(i, q)
-            if friction is not None:
-                change = friction.factor(i, q) - 1.0
-                force -= self._viscous[i] * change * qvel[dof]
-                if law is None:
-                    self._frictionloss[dof] = self._coulomb[i] * (1.0 + change)
-            if law is not None:
-                force += law.force(i, q, qvel[dof])
+            force = applied[dof]
+            if exact is not None:
+                force += exact.force(i, q, qvel[dof])
             if staged:
                 for phenomenon in staged:
                     force += phenomenon.stage_force(i, q, qvel[dof], d.time)
@@ -224,9 +216,10 @@ def _stage_array(qpos: list[int], dofs: list[int], params: GantryParameters,
         stage[_COGGING:_RIPPLE] = (1.0, *cogging.amplitude, cogging.pitch, *cogging.phase)
     if friction is not None:
         stage[_RIPPLE:_VISCOUS] = (1.0, friction.amplitude, friction.wavelength, *friction.phase)
-    stage[_VISCOUS:_LUGRE] = (params.c_g1, params.c_g2, params.c_y,
+    stage[_VISCOUS:_LAW] = (params.c_g1, params.c_g2, params.c_y,
                               params.c_c1, params.c_c2, params.c_cy)
-    stage[_LUGRE] = float(isinstance(law, LuGreFriction))
+    stage[_LAW] = (_SOFT if law is None else _LUGRE_LAW if isinstance(law, LuGreFriction)
+                  else _PYTHON_LAW)
     return stage
 
 
