@@ -75,15 +75,21 @@ def _readme(captured: Mapping[str, Captured], bench: Bench) -> str:
         "(interval) and the drives' settings ([drive] bandwidth_hz, delay_ticks;",
         "[saturation] peak_force). Then: gantry-twin identify --from-logs LOGS [--map MAP.toml]",
         "",
-        "Runs:",
     ]
+    gains = {name: _gains(run.controller) for name, run in captured.items()}
+    shared = next(iter(gains.values()), [])
+    same = all(g == shared for g in gains.values())
+    if same:
+        lines += ["The loops' gains, every run:", *shared, ""]
+    lines.append("Runs:")
     for name, run in captured.items():
         recording = run.recording
         peak = np.max(np.abs(recording.force), axis=0)
         lines.append(f"  {name}.csv: {recording.reference.time[-1]:.3f} s; peak force on the "
                      f"nameplate twin F1 {peak[0]:.4g} N, F2 {peak[1]:.4g} N, "
                      f"Fy {peak[2]:.4g} N")
-        lines += _gains(run.controller)
+        if not same:
+            lines += gains[name]
     return "\n".join(lines) + "\n"
 
 
