@@ -5,6 +5,8 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import pathlib
+import tomllib
 
 import numpy as np
 import pytest
@@ -20,7 +22,11 @@ from gantry_twin.controllers.ilc import (
     motor_feedforward,
 )
 from gantry_twin.models import TABLE_I
-from gantry_twin.twin.learning import trial_seed
+from gantry_twin.models.realism import Realism
+from gantry_twin.twin.learning import learn, trial_seed
+from gantry_twin.twin.learning_study import learning_case, markdown, summarise
+from gantry_twin.twin.scenarios import get_scenario
+from gantry_twin.twin.study import StudyFileError, load_study
 
 RATE = 10_000.0
 LINES = np.arange(2.0, 502.0, 2.0)
@@ -38,6 +44,10 @@ settle_window = 1e-6
 dwell = 0.05
 """
 
+
+
+def _untuned_realism() -> Realism:
+    return Realism.from_mapping(tomllib.loads(UNTUNED_REALISM))
 
 
 def _mass_spring(mass: float, damping: float, stiffness: float) -> np.ndarray:
@@ -149,6 +159,21 @@ def test_per_axis_learning_removes_what_repeats(learned: dict[str, object]) -> N
     assert len({t["noise_seed"] for t in trials}) == len(trials)
 
 
+
+@pytest.mark.parametrize(("controller", "structure"), [("independent", "per-axis"),
+                                                       ("decoupled", "modal")])
+def test_the_ballbar_learns_under_a_realism_never_tuned_for(controller: str, structure: str
+                                                            ) -> None:
+    """Fig. 7's circles, every phenomenon on at values nothing was tuned for: after 10
+    trials the maximum radius error is at most a quarter of trial 0's (it grew back to 60 %
+    with Q at 300 Hz: the breakaway from rest, which the measured loop does not show)."""
+    session = learn(get_scenario("ballbar"), controller, structure, 10,
+                    realism=_untuned_realism(), seed=7)
+    radius = [t.run.metrics["max_radius_error_m"] for t in session.trials]
+    assert len(radius) == 11 and radius[0] > 5e-6, radius
+    assert radius[-1] <= 0.25 * radius[0], radius
+
+
 def test_saved_feedforward_replays_the_last_trial(learned: dict[str, object]) -> None:
     folder, document = learned["folder"], learned["document"]
     assert isinstance(document, dict)
@@ -205,3 +230,24 @@ def test_learn_refuses_bad_options_in_one_line(extra: list[str], needle: str,
     assert main(argv) == 2
     error = capsys.readouterr().err.strip()
     assert needle in error and error.count("\n") == 0, error
+
+
+def test_a_learning_study_case_is_one_row_its_summary_a_table(tmp_path: pathlib.Path) -> None:
+    """``learn = true``: a case's sessions under their prefixes, summarised per pairing."""
+    row = learning_case(TABLE_I, Realism(), None, scenarios=("p2p-sync",),
+                        controllers=("independent",), structures=("cross-coupled",), trials=1)
+    prefix = "p2p-sync.independent.cross-coupled."
+    assert row[prefix + "status"] == "ok" and row[prefix + "trials"] == 1
+    assert row[prefix + "last.peak_sync_error_m"] < row[prefix + "trial0.peak_sync_error_m"]
+    worse = {**row, prefix + "last.peak_tracking_error_m": 2 * row[
+        prefix + "trial0.peak_tracking_error_m"]}
+    summary = summarise([row, worse])
+    pair = summary["p2p-sync"]["pairs"]["independent.cross-coupled"]
+    assert pair["n"] == 2 and pair["trial0"] == row[prefix + "trial0.peak_tracking_error_m"]
+    assert "| independent.cross-coupled | 2 |" in markdown(summary)
+    study = tmp_path / "learn.toml"
+    study.write_text('name = "l"\nlearn = true\nseeds = [1, 2]\nrealism = "paper"\n')
+    assert len(load_study(study).cases) == 2
+    study.write_text('name = "l"\nlearn = true\nscenarios = ["p2p-sync"]\n')
+    with pytest.raises(StudyFileError, match="'scenarios' has no place"):
+        load_study(study)

@@ -19,7 +19,7 @@ from typing import Any, NoReturn
 
 from gantry_twin.controllers import BASELINE, CANDIDATE, CONTROLLERS, DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.controllers.matching import DesignError
-from gantry_twin.twin import interrupt
+from gantry_twin.twin import interrupt, learning_study  # noqa: F401 (registers learn = true)
 from gantry_twin.twin.scenarios import MAX_DURATION_S
 from gantry_twin.twin.series import SERIES_FORMATS
 from gantry_twin.twin.units import YAW_GAIN
