@@ -20,6 +20,8 @@ Everything a study needs, from one import::
   whose cases are something else (``identify = true``: the campaign on each machine): a
   :class:`StudyKind` registered by :func:`register_study_kind`;
 - metrics: :func:`compute_metrics`, :func:`circle_metrics`;
+- learning: ``gantry_twin.suite`` (dm_control tasks: ``suite.load``), and
+  ``gymnasium.make("GantryTwin/<task>-v0")``, registered by this import;
 - identification: :func:`identify` (also under realism, its maps first), the campaign
   :func:`run_campaign` on a :class:`Bench`;
 - controllers: the registry :data:`CONTROLLERS`, :func:`register`,
@@ -36,17 +38,18 @@ from __future__ import annotations
 
 import ast
 import importlib
+import importlib.util
 import pathlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # the one list of the API: a line per name, from its home module
     from gantry_twin.controllers import CONTROLLERS as CONTROLLERS
     from gantry_twin.controllers import DEFAULT_BANDWIDTH as DEFAULT_BANDWIDTH
-    from gantry_twin.controllers import IndependentAxis as IndependentAxis
     from gantry_twin.controllers import PID as PID
     from gantry_twin.controllers import AxisFeedforward as AxisFeedforward
     from gantry_twin.controllers import Bandwidth as Bandwidth
     from gantry_twin.controllers import Controller as Controller
+    from gantry_twin.controllers import IndependentAxis as IndependentAxis
     from gantry_twin.controllers import Meas as Meas
     from gantry_twin.controllers import ModelFeedforward as ModelFeedforward
     from gantry_twin.controllers import PIDGains as PIDGains
@@ -142,16 +145,16 @@ _HOME = _homes()
 """Where each name lives. Imported on first use, so ``import gantry_twin.controllers``
 stays free of MuJoCo (PEP 562)."""
 __all__ = sorted(_HOME)
-_WITH = {"load_study": "gantry_twin.identification"}
-"""Names whose use needs another module loaded: a study file may use the study kind the
-identification registers (``identify = true``)."""
+_WITH = {"load_study": ("gantry_twin.identification", "gantry_twin.twin.learning_study")}
+"""Names whose use needs other modules loaded: a study file may use the study kinds they
+register (``identify = true``, ``learn = true``)."""
 
 
 def __getattr__(name: str) -> Any:
     if name not in _HOME:
         raise AttributeError(f"module 'gantry_twin' has no attribute {name!r}")
-    if name in _WITH:
-        importlib.import_module(_WITH[name])
+    for module in _WITH.get(name, ()):
+        importlib.import_module(module)
     value = getattr(importlib.import_module(_HOME[name]), name)
     globals()[name] = value
     return value
@@ -159,3 +162,13 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     return sorted(__all__)
+
+
+def _register_gymnasium() -> None:
+    """``gymnasium.make("GantryTwin/<task>-v0")`` after ``import gantry_twin``
+    (``gantry_twin.suite.registration``; nothing where Gymnasium is not installed)."""
+    if importlib.util.find_spec("gymnasium") is not None:
+        importlib.import_module("gantry_twin.suite.registration").register()
+
+
+_register_gymnasium()

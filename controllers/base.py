@@ -52,6 +52,9 @@ class NativeLaw(NamedTuple):
     coefficients: np.ndarray
     gains: np.ndarray
     state: np.ndarray
+    addend: np.ndarray | None = None
+    """(F1, F2, Fy), N, added to the law's forces at every tick (an agent's held residual,
+    written between ticks), or None."""
 
 
 class FeedbackLoops:

@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from .base import Controller
+from .base import Controller, NativeLaw
 
-__all__ = ["FORMAT_VERSION", "Feedforward", "FeedforwardFile", "FeedforwardFileError",
-           "load_feedforward", "save_feedforward"]
+__all__ = ["FORMAT_VERSION", "AgentForces", "Feedforward", "FeedforwardFile",
+           "FeedforwardFileError", "load_feedforward", "save_feedforward"]
 
 FORMAT_VERSION = 1
 _MAX_BYTES = 64_000_000
@@ -60,6 +60,38 @@ class Feedforward:
         f1, f2, fy = self._controller.update(ref, meas)
         d1, d2, dy = self._samples[min(self._k, len(self._samples) - 1)]
         self._k += 1
+        return f1 + d1, f2 + d2, fy + dy
+
+
+class AgentForces:
+    """What an agent holds between its steps: ``action`` (F1, F2, Fy, N), set from outside
+    between ticks, alone (``controller`` None) or added to ``controller``'s forces (a
+    residual on a base controller that keeps running at every tick)."""
+
+    def __init__(self, controller: Controller | None, name: str = "agent") -> None:
+        self._controller = controller
+        self.name = name if controller is None else f"{controller.name}+{name}"
+        self.loops = getattr(controller, "loops", ())
+        self.design = getattr(controller, "design", "") + f"; {name}'s forces held per step"
+        self.action = np.zeros(3)
+        """The held forces, N (written in place: the native loop reads this array)."""
+
+    def native(self) -> NativeLaw | None:
+        """The base controller's flat law with :attr:`action` added, or None."""
+        native = getattr(self._controller, "native", None)
+        law = native() if callable(native) else None
+        return law._replace(addend=self.action) if isinstance(law, NativeLaw) else None
+
+    def reset(self) -> None:
+        if self._controller is not None:
+            self._controller.reset()
+        self.action[:] = 0.0
+
+    def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
+        d1, d2, dy = self.action
+        if self._controller is None:
+            return d1, d2, dy
+        f1, f2, fy = self._controller.update(ref, meas)
         return f1 + d1, f2 + d2, fy + dy
 
 

@@ -51,11 +51,13 @@ class GantryTwin:
         (:class:`~gantry_twin.twin.friction.IdealCoulomb`), or ``soft``,
         MuJoCo's frictionloss constraint as the MJCF states it (the twin
         before ideal friction; kept for comparison).
+      physics_class: the dm_control Physics to hold (an environment's steps the loop).
     """
 
     def __init__(self, params: GantryParameters = TABLE_I,
                  model: mujoco.MjModel | None = None, *, realism: Realism = EXACT,
-                 seed: int | None = None, friction: str = "ideal") -> None:
+                 seed: int | None = None, friction: str = "ideal",
+                 physics_class: type[dm_mujoco.Physics] = dm_mujoco.Physics) -> None:
         if friction not in FRICTION_MODES:
             raise ValueError(f"friction must be one of {', '.join(FRICTION_MODES)}, "
                              f"got {friction!r}")
@@ -65,7 +67,7 @@ class GantryTwin:
         """The noise seed, or None for the exact twin without one."""
         self.rng = np.random.default_rng(seed)
         """Draws the encoder noise of each run."""
-        self.physics = dm_mujoco.Physics.from_model(
+        self.physics = physics_class.from_model(
             wrapper.MjModel(model if model is not None else build_model(params, realism=realism)))
         named = self.physics.named.model
         spacing = named.body_pos["carriage2", "y"] - named.body_pos["carriage1", "y"]

@@ -47,7 +47,7 @@ CONTROL = (*CONTEXT, "tick", "ticks", "law", "python_tick", "loops", "supervised
            "ctrl", "qpos", "yaw_index", "base_index", "warnings", "warning_stride", "warning_count",
            "coefficients", "coefficient_count", "gains", "state", "rows", "meas", "force",
            "yaw", "base", "bounds", "counts", "trip", "stage", "lugre", "qvel", "applied",
-           "frictionloss", "nq", "nv")
+           "frictionloss", "nq", "nv", "addend")
 """The native run's int64 context: ``native_mujoco.CONTEXT``, the next tick and the
 ticks planned, the law's index in ``controllers.flat.LAWS`` (``PYTHON``: the tick is
 the Python one, a C function of no argument at ``python_tick``) and its loops, 1 when
@@ -58,8 +58,8 @@ stride and count), the law's coefficients and their count, its gains (loops x 5)
 state (loops x 2), the set-point rows (ticks x 9), the recording's measurements
 (ticks x 6), forces (ticks x 3), yaw and base (ticks), the supervision's bounds and
 counts, and the trip's (axis, value); then the stage forces' arrays (``twin.plant.STAGE``,
-0: none; ``twin.lugre.LUGRE``), qvel, qfrc_applied, the model's dof_frictionloss, and
-nq, nv."""
+0: none; ``twin.lugre.LUGRE``), qvel, qfrc_applied, the model's dof_frictionloss,
+nq, nv, and three forces added to the law's (``NativeLaw.addend``; 0: none)."""
 _C = {name: i for i, name in enumerate(CONTROL)}
 assert _C["tick"] == len(CONTEXT)  # native_run.TICK
 _TICK, _TICKS, _LAW, _SUPERVISED = _C["tick"], _C["ticks"], _C["law"], _C["supervised"]
@@ -74,6 +74,7 @@ _ROWS, _MEAS, _FORCE, _YAW_OUT, _BASE_OUT = (_C["rows"], _C["meas"], _C["force"]
 _BOUNDS, _COUNTS, _TRIP = _C["bounds"], _C["counts"], _C["trip"]
 _STAGE, _LUGRE, _QVEL, _APPLIED, _FRICTIONLOSS, _NQ, _NV = (
     _C["stage"], _C["lugre"], _C["qvel"], _C["applied"], _C["frictionloss"], _C["nq"], _C["nv"])
+_ADDEND = _C["addend"]
 
 WARNING, RAISED = 7, 8
 """The status of a tick that found a MuJoCo warning raised (1-6: ``supervision.TRIPS``),
@@ -99,6 +100,9 @@ def control_tick(context: np.ndarray) -> None:  # pragma: no cover (compiled)
                           numba.carray(_doubles(context[_GAINS]), (context[_NLOOPS], 5)),
                           numba.carray(_doubles(context[_STATE]), (context[_NLOOPS], 2)), ref,
                           meas)
+    if context[_ADDEND]:
+        addend = numba.carray(_doubles(context[_ADDEND]), 3)
+        f1, f2, fy = f1 + addend[0], f2 + addend[1], fy + addend[2]
     force[0], force[1], force[2] = f1, f2, fy
     qpos = _doubles(context[_QPOS])
     numba.carray(_doubles(context[_YAW_OUT]), n)[k] = qpos[context[_YAW]]

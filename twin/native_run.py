@@ -256,6 +256,7 @@ def _build(twin: GantryTwin, law: NativeLaw, rows: np.ndarray,
              "coefficients": law.coefficients.ctypes.data,
              "coefficient_count": len(law.coefficients), "gains": law.gains.ctypes.data,
              "state": law.state.ctypes.data,
+             "addend": 0 if law.addend is None else law.addend.ctypes.data,
              **{name: a.ctypes.data for name, a in arrays.items() if name != "rows"},
              "rows": arrays["rows"].ctypes.data}
     context = np.zeros(len(nc.CONTROL), dtype=np.int64)
@@ -263,5 +264,7 @@ def _build(twin: GantryTwin, law: NativeLaw, rows: np.ndarray,
         context[nc.CONTROL.index(name)] = value
     context[SUBSTEPS] = substeps
     arrays["law"] = law.coefficients  # the controller's own arrays, alive while the run is
+    if law.addend is not None:
+        arrays["addend"] = law.addend
     data.userdata.view(np.int64)[0] = context.ctypes.data
     return NativeRun(twin, None, context, arrays, supervisor, dt, substeps)

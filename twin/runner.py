@@ -57,6 +57,7 @@ __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
     "Fault",
     "Recording",
+    "Simulation",
     "SimulationBusyError",
     "control_callback_installed",
     "simulate",
@@ -320,6 +321,133 @@ def _python_rows(loop: _Loop, reference: Reference, injection: Injection | None,
     loop.rows = [Ref._make(row) for row in rows]
 
 
+class Simulation:
+    """A closed-loop run stepped a number of ticks at a time: what :func:`simulate` drives in
+    chunks, and what an environment steps one agent step at a time (``gantry_twin.suite``).
+
+    Arguments as :func:`simulate`'s. The MuJoCo hook is installed only while
+    :meth:`advance` steps (another run may step in between); :meth:`finish` gives the
+    recording. The run is the same, to the last bit, however its ticks are split.
+    """
+
+    def __init__(self, twin: GantryTwin, controller: Controller, reference: Reference, *,
+                 control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
+                 limits: Limits | None = None, injection: Injection | None = None,
+                 native: bool = True) -> None:
+        _refuse_if_busy()  # before any mj_forward would call the foreign hook
+        install_zero_timer()  # see GantryTwin.step
+        native_run.warm_up(controller)  # numba compiles before the tick timeout watches
+        self.twin, self.controller, self.reference = twin, controller, reference
+        self._substeps = substeps = _substeps(twin.model, control_rate_hz)
+        self.dt = dt = 1.0 / control_rate_hz
+        if not np.allclose(np.diff(reference.time[:2]), dt):
+            raise ValueError("reference is not sampled at the control rate")
+        self.ticks = n = len(reference.time)
+        self._buffers: dict[str, list[Any]] = {"meas": [0.0] * (6 * n), "force": [0.0] * (3 * n),
+                                               "yaw": [0.0] * n, "base": [0.0] * n}
+        self.done = [0]
+        """Ticks run (a one-element list: the tick and the watchdog count on it)."""
+        loop, self._forces = _loop(twin, controller, reference, dt, limits, injection)
+        if self._forces is not None:
+            self._forces.reset()
+        twin.reset(*reference.position[0])
+        per_tick = loop.per_tick or injection is not None
+        compiled = native_run.plan(twin, controller, reference, per_tick, loop.supervisor, dt,
+                                   substeps, loop.native_stage) if native else None
+        if compiled is None:
+            _python_rows(loop, reference, injection, dt)
+        self._tick = tick = _make_tick(twin, loop, dt, self._buffers, self.done)
+        calls = _CALLS_PER_STEP.get(int(twin.model.opt.integrator), 1) * substeps
+        callback = _countdown(tick, calls, loop.stage, twin.friction)
+        self._armed = loop.stage is None
+        if compiled is None and native and not loop.python_stage:
+            compiled = native_run.plan_python(twin, tick, dt, substeps, loop.native_stage)
+        self._compiled, self._callback = compiled, callback
+        self._hook = compiled.callback if compiled is not None else callback
+        self.fault: Fault | None = None
+        self._started = False
+
+    @property
+    def finished(self) -> bool:
+        """True once every tick ran or a fault stopped the run."""
+        return self.fault is not None or self.done[0] >= self.ticks
+
+    def advance(self, ticks: int) -> None:
+        """Runs up to ``ticks`` more ticks (fewer at the end or at a fault: :attr:`fault`)."""
+        if self.finished:
+            return
+        done, dt, compiled = self.done, self.dt, self._compiled
+        with _installed(self._hook):
+            try:
+                if not self._started:
+                    self._started = True
+                    self.controller.reset()
+                ticks = min(ticks, self.ticks - done[0])
+                with self.twin.physics.check_invalid_state():
+                    if compiled is not None:
+                        compiled.step(ticks, done)
+                    else:
+                        _step_ticks(self.twin, self._callback, self._armed, self._substeps, ticks)
+            except Trip as trip:
+                self.fault = trip.fault
+            except ControllerOutputError as error:
+                self.fault = Fault(str(error), _last_tick(done, dt), "bad_controller_output")
+            except ControllerError as error:
+                self.fault = Fault(str(error), _last_tick(done, dt), "controller_error")
+            except interrupt.ControllerTimeout as error:
+                self.fault = Fault(f"controller {self.controller.name}: {error}",
+                                   _last_tick(done, dt), "controller_timeout")
+            except interrupt.Stopped as error:  # the deadline, in a tick that would not end
+                self.fault = Fault(str(error), _last_tick(done, dt), "interrupted")
+            except PhysicsError as error:
+                self.fault = Fault(f"MuJoCo: {error}".splitlines()[0], _last_tick(done, dt),
+                                   "mujoco_error")
+            except Exception as error:
+                self.fault = Fault(f"controller {type(error).__name__}: {error}",
+                                   _last_tick(done, dt))
+            finally:
+                if compiled is not None and (self.fault is not None or done[0] >= self.ticks):
+                    compiled.close()
+
+    def measured(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+        """The encoders (stop - start, 6: x1, x2, y, m, then m/s) and the forces (stop -
+        start, 3), N, recorded at ticks ``start`` .. ``stop - 1`` (ticks already run)."""
+        stop = min(stop, self.done[0])
+        compiled = self._compiled
+        if compiled is not None and compiled.python is None:
+            return (compiled.arrays["meas"][start:stop].copy(),
+                    compiled.arrays["force"][start:stop].copy())
+        meas, force = self._buffers["meas"], self._buffers["force"]
+        return (np.array(meas[6 * start:6 * stop], dtype=float).reshape(-1, 6),
+                np.array(force[3 * start:3 * stop], dtype=float).reshape(-1, 3))
+
+    def finish(self) -> Recording:
+        """The recording of the ticks run (all of them, or up to the fault, or up to now)."""
+        compiled, data = self._compiled, self.twin.data
+        if compiled is not None and not self.finished:
+            compiled.close()
+        if self._forces is not None:
+            self._forces.reset()
+            data.qfrc_applied[:] = 0.0
+        k = self.done[0]
+        if compiled is not None and compiled.python is None:
+            self.done[0] = k = int(compiled.context[native_run.TICK])
+            recorded = compiled.recorded(k)
+        else:
+            buffers = self._buffers
+            recorded = {"meas": np.array(buffers["meas"][:6 * k], dtype=float).reshape(k, 6),
+                        "force": np.array(buffers["force"][:3 * k], dtype=float).reshape(k, 3),
+                        "yaw": np.array(buffers["yaw"][:k], dtype=float),
+                        "base": np.array(buffers["base"][:k], dtype=float)}
+        meas = recorded["meas"]
+        return Recording(reference=self.reference, time=self.reference.time[:k],
+                         position=meas[:, :3], velocity=meas[:, 3:], force=recorded["force"],
+                         yaw=recorded["yaw"], fault=self.fault, base=recorded["base"],
+                         seed=self.twin.seed,
+                         loop="python" if compiled is None else (
+                             "native" if compiled.python is not None else "compiled"))
+
+
 def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
              control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ, chunk_ticks: int = 500,
              limits: Limits | None = None, injection: Injection | None = None,
@@ -344,84 +472,15 @@ def simulate(twin: GantryTwin, controller: Controller, reference: Reference, *,
       native: False keeps a built-in controller's loop in Python (``twin.native_run``
         runs it compiled where it can: the same law, to the last bit).
     """
-    _refuse_if_busy()  # before any mj_forward would call the foreign hook
-    install_zero_timer()  # see GantryTwin.step
-    native_run.warm_up(controller)  # numba compiles before the tick timeout watches
-    substeps = _substeps(twin.model, control_rate_hz)
-    dt = 1.0 / control_rate_hz
-    if not np.allclose(np.diff(reference.time[:2]), dt):
-        raise ValueError("reference is not sampled at the control rate")
-    n = len(reference.time)
-    buffers: dict[str, list[Any]] = {"meas": [0.0] * (6 * n), "force": [0.0] * (3 * n),
-                                     "yaw": [0.0] * n, "base": [0.0] * n}
-    done = [0]
-    loop, forces = _loop(twin, controller, reference, dt, limits, injection)
-    if forces is not None:
-        forces.reset()
-    twin.reset(*reference.position[0])
-    compiled = native_run.plan(twin, controller, reference, loop.per_tick or injection is not None,
-                               loop.supervisor, dt, substeps, loop.native_stage) if native else None
-    if compiled is None:
-        _python_rows(loop, reference, injection, dt)
-    tick = _make_tick(twin, loop, dt, buffers, done)
-    callback = _countdown(tick, _CALLS_PER_STEP.get(int(twin.model.opt.integrator), 1) * substeps,
-                          loop.stage, twin.friction)
-    armed = loop.stage is None
-    if compiled is None and native and not loop.python_stage:
-        compiled = native_run.plan_python(twin, tick, dt, substeps, loop.native_stage)
-    hook = compiled.callback if compiled is not None else callback
-    fault = None
-    data = twin.data
-    limit = interrupt.tick_timeout_s()
+    run = Simulation(twin, controller, reference, control_rate_hz=control_rate_hz,
+                     limits=limits, injection=injection, native=native)
+    dt, limit = run.dt, interrupt.tick_timeout_s()
     watch = contextlib.nullcontext() if limit is None else interrupt.watching(
-        interrupt.stall_probe(done, limit, lambda k: f"tick {k} at t = {k * dt:.4f} s"))
-    with _installed(hook), watch:
-        try:
-            controller.reset()
-            while done[0] < n:
-                ticks = min(chunk_ticks, n - done[0])
-                with twin.physics.check_invalid_state():
-                    if compiled is not None:
-                        compiled.step(ticks, done)
-                    else:
-                        _step_ticks(twin, callback, armed, substeps, ticks)
-        except Trip as trip:
-            fault = trip.fault
-        except ControllerOutputError as error:
-            fault = Fault(str(error), _last_tick(done, dt), "bad_controller_output")
-        except ControllerError as error:
-            fault = Fault(str(error), _last_tick(done, dt), "controller_error")
-        except interrupt.ControllerTimeout as error:
-            fault = Fault(f"controller {controller.name}: {error}", _last_tick(done, dt),
-                          "controller_timeout")
-        except interrupt.Stopped as error:  # the deadline, in a tick that would not end
-            fault = Fault(str(error), _last_tick(done, dt), "interrupted")
-        except PhysicsError as error:
-            fault = Fault(f"MuJoCo: {error}".splitlines()[0], _last_tick(done, dt),
-                          "mujoco_error")
-        except Exception as error:
-            fault = Fault(f"controller {type(error).__name__}: {error}", _last_tick(done, dt))
-        finally:
-            if compiled is not None:
-                compiled.close()
-    if forces is not None:
-        forces.reset()
-        data.qfrc_applied[:] = 0.0
-    k = done[0]
-    if compiled is not None and compiled.python is None:
-        done[0] = k = int(compiled.context[native_run.TICK])
-        recorded = compiled.recorded(k)
-    else:
-        recorded = {"meas": np.array(buffers["meas"][:6 * k], dtype=float).reshape(k, 6),
-                    "force": np.array(buffers["force"][:3 * k], dtype=float).reshape(k, 3),
-                    "yaw": np.array(buffers["yaw"][:k], dtype=float),
-                    "base": np.array(buffers["base"][:k], dtype=float)}
-    meas = recorded["meas"]
-    return Recording(reference=reference, time=reference.time[:k], position=meas[:, :3],
-                     velocity=meas[:, 3:], force=recorded["force"], yaw=recorded["yaw"],
-                     fault=fault, base=recorded["base"], seed=twin.seed,
-                     loop="python" if compiled is None else (
-                         "native" if compiled.python is not None else "compiled"))
+        interrupt.stall_probe(run.done, limit, lambda k: f"tick {k} at t = {k * dt:.4f} s"))
+    with watch:
+        while not run.finished:
+            run.advance(chunk_ticks)
+    return run.finish()
 
 
 def _last_tick(done: list[int], dt: float) -> float:

@@ -30,8 +30,8 @@ from .runner import DEFAULT_CONTROL_RATE_HZ, Fault, Recording, simulate
 from .scenarios import MAX_DURATION_S, Scenario
 from .supervision import DEFAULT_LIMITS, Limits, saturated_time
 
-__all__ = ["FrfResult", "FrfRunError", "RunResult", "measure_loops", "run_scenario",
-           "scenario_table"]
+__all__ = ["FrfResult", "FrfRunError", "RunResult", "measure_loops", "run_metrics",
+           "run_scenario", "scenario_table"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,11 +119,18 @@ def run_scenario(scenario: Scenario, controller: str | Controller = BASELINE, *,
                          f"end at {reference.time[-1]:.4g} s")
     recording = simulate(twin, controller, reference, control_rate_hz=control_rate_hz,
                          limits=limits, injection=injection)
+    return RunResult(scenario, controller, params, recording,
+                     run_metrics(scenario, recording, twin, control_rate_hz), realism)
+
+
+def run_metrics(scenario: Scenario, recording: Recording, twin: GantryTwin,
+                control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ) -> dict[str, Any]:
+    """The metrics ``run`` prints of ``recording``, a run of ``scenario`` on ``twin``."""
     metrics = compute_metrics(recording, scenario.settle_window)
     metrics["saturated_s"] = saturated_time(recording.force, twin.force_limits,
                                             1.0 / control_rate_hz)
     metrics.update(scenario.metrics(recording, twin.rail_spacing))
-    return RunResult(scenario, controller, params, recording, metrics, realism)
+    return metrics
 
 
 def scenario_table(scenario: Scenario) -> dict[str, Any]:

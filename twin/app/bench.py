@@ -50,7 +50,7 @@ from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ, simulate
 from gantry_twin.twin.scenarios import get_scenario
 from gantry_twin.twin.units import US
 
-__all__ = ["PYTHON_CONTROLLER", "UserPD", "run_bench"]
+__all__ = ["PYTHON_CONTROLLER", "UserPD", "bare_step_time", "run_bench"]
 
 PYTHON_CONTROLLER = "python (README's PD)"
 """The name the bench gives the controller a user writes in plain Python."""
@@ -82,7 +82,7 @@ def _sliding(twin: GantryTwin) -> None:
     twin.data.ctrl[:] = (30.0, 30.0, 15.0)
 
 
-def _bare_step_time(twin: GantryTwin, steps: int) -> float:
+def bare_step_time(twin: GantryTwin, steps: int) -> float:
     """Seconds per mj_step of the twin's model, in C, no callback, no friction law."""
     install_zero_timer()  # as every twin step has it
     _sliding(twin)
@@ -200,7 +200,7 @@ def run_bench(repeats: int = 5, control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ
             loops[name] = min(loops[name], seconds)
         soft_closed = min(soft_closed, _closed_loop_step_time(soft, control_rate_hz,
                                                               soft_law)[0])
-        bare = min(bare, _bare_step_time(twin, steps))
+        bare = min(bare, bare_step_time(twin, steps))
         friction = min(friction, _friction_step_time(twin, steps))
     timestep = float(twin.model.opt.timestep)
     closed = loops[controller]

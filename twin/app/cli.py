@@ -270,6 +270,9 @@ def build_parser(handed: Mapping[str, Command]) -> _Parser:
                             "workers")
     bench.add_argument("--workers", type=positive_int, metavar="N",
                        help="workers of --study's local cluster (default: the cores)")
+    bench.add_argument("--env", action="store_true",
+                       help="time the suite's residual environment instead (1 ms agent "
+                            "steps on p2p-sync) against bare mj_step and run")
     _add_viewer(_command(sub, "demo", "the main job on the built-in twin", handed["demo"],
                          machine=False), default="demo.rrd")
     return parser

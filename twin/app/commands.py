@@ -211,6 +211,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
         if args.json is not None:
             write_json(args.json, result)
         return 0
+    if args.env:
+        from gantry_twin.suite.bench import run_env_bench  # the suite builds on the twin
+
+        result = run_env_bench(repeats=args.repeats, controller=args.controller)
+        tables.print_env_bench(result)
+        if args.json is not None:
+            write_json(args.json, result)
+        return 0
     result = run_bench(repeats=args.repeats, control_rate_hz=args.control_rate,
                        controller=args.controller)
     tables.print_bench(result)

@@ -247,6 +247,24 @@ def print_bench(result: dict[str, Any]) -> None:
     print_table(rows)
 
 
+def print_env_bench(result: dict[str, Any]) -> None:
+    """``gantry-twin bench --env``."""
+    print_table([
+        ("environment", f"suite.load({result['task']!r}, action='residual', base_controller="
+                        f"{result['controller']!r}), {1e3 * result['control_period_s']:g} ms "
+                        "agent steps"),
+        ("agent steps per second, wall / CPU",
+         f"{result['agent_steps_per_s_wall']:.0f} / {result['agent_steps_per_s_cpu']:.0f}"),
+        ("through Gymnasium (Shimmy), wall", f"{result['gym_steps_per_s_wall']:.0f} steps/s"),
+        ("environment against bare mj_step", f"{result['ratio']:.2f}x "
+                                             f"({result['realtime_factor']:.1f}x real time)"),
+        ("Gymnasium against bare mj_step", f"{result['gym_ratio']:.2f}x"),
+        ("gantry-twin run against bare mj_step", f"{result['run_ratio']:.2f}x"),
+        ("episode", f"{result['agent_steps']} agent steps, {result['simulated_s']:.4g} s "
+                    f"simulated, best of {result['repeats']}"),
+    ])
+
+
 def print_study_bench(result: dict[str, Any]) -> None:
     """``gantry-twin bench --study``."""
     n = result["workers"]
