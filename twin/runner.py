@@ -40,18 +40,15 @@ import numpy as np
 from dm_control.rl.control import PhysicsError
 
 from gantry_twin.controllers.base import DEFAULT_CONTROL_RATE_HZ, Controller
-from gantry_twin.controllers.kit import Meas, Ref
 from gantry_twin.controllers.setpoint import Reference
 from gantry_twin.controllers.user import ControllerError, ControllerOutputError
 
 from . import interrupt, native_run
-from .friction import IdealCoulomb
 from .injection import Injection
-from .lugre import LuGreFriction
 from .machine import GantryTwin
 from .native import install_zero_timer
-from .plant import AxisForces, in_loop
-from .supervision import Fault, Limits, Supervisor, Trip, warning_fault
+from .supervision import Fault, Limits, Trip
+from .ticks import countdown, make_loop, make_tick, python_rows, step_ticks, substeps_per_tick
 
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
@@ -159,168 +156,6 @@ def _installed(callback: Callable[[mujoco.MjModel, mujoco.MjData], None]) -> Ite
         _RUNNING[0] = False
 
 
-def _substeps(model: mujoco.MjModel, rate_hz: float) -> int:
-    period = 1.0 / rate_hz
-    steps = round(period / model.opt.timestep)
-    if steps < 1 or abs(steps * model.opt.timestep - period) > 1e-9 * period:
-        raise ValueError(f"control rate {rate_hz!r} Hz: the physics timestep "
-                         f"{model.opt.timestep!r} s must divide the control period")
-    return steps
-
-
-@dataclasses.dataclass
-class _Loop:
-    """Everything the control callback calls, built once per run."""
-
-    rows: list[Any]
-    update: Callable[[list[float], list[float]], Any]
-    read: Callable[[int, list[float]], list[float]] | None = None
-    corrupt: Callable[[float, list[float]], list[float]] | None = None
-    check: Callable[[int, list[float], list[float], Any], None] | None = None
-    delay: Callable[[list[float]], list[float]] | None = None
-    stage: Callable[[], None] | None = None
-    native_stage: tuple[np.ndarray, np.ndarray] | None = None
-    """The stage's compiled form (``AxisForces.native``), or None."""
-    supervisor: Supervisor | None = None
-
-    @property
-    def per_tick(self) -> bool:
-        """True when realism or an injection acts in the tick or at a stage in Python (the
-        tick is then Python's)."""
-        return (any(f is not None for f in (self.read, self.corrupt, self.delay))
-                or self.python_stage)
-
-    @property
-    def python_stage(self) -> bool:
-        """True when a force at every integrator stage needs the Python hook."""
-        return self.stage is not None and self.native_stage is None
-
-
-def _make_tick(twin: GantryTwin, loop: _Loop, dt: float, buffers: dict[str, list[Any]],
-               done: list[int]) -> Callable[[], None]:
-    """The tick: the encoders read, the controller called, its forces held; no array
-    allocation."""
-    data = twin.data
-    encoders = data.sensordata[twin.encoder_slice].tolist  # a view's, made once
-    ctrl, qpos, warnings = data.ctrl, data.qpos, data.warning.number
-    yaw_index, base_index = twin.yaw_index, twin.base_index
-    # Flat Python lists: a slice assignment costs a third of a numpy row write.
-    meas_buf, force_buf = buffers["meas"], buffers["force"]
-    yaw_buf, base_buf = buffers["yaw"], buffers["base"]
-    rows, update, read, corrupt = loop.rows, loop.update, loop.read, loop.corrupt
-    check, delay = loop.check, loop.delay
-    make_meas = Meas._make
-    signals = interrupt.RECEIVED  # read every tick: empty until SIGINT or SIGTERM
-
-    def tick() -> None:
-        k = done[0]
-        values = encoders()
-        if read is not None:
-            values = read(k, values)
-        meas_buf[6 * k:6 * k + 6] = values
-        meas = make_meas(values)
-        row = rows[k]
-        force = update(row, meas)
-        if corrupt is not None:
-            force = corrupt(k * dt, force)
-        force_buf[3 * k], force_buf[3 * k + 1], force_buf[3 * k + 2] = force  # 3 or raise
-        yaw_buf[k] = qpos[yaw_index]
-        if base_index is not None:
-            base_buf[k] = qpos[base_index]
-        done[0] = k + 1
-        try:
-            if any(warnings.tolist()):  # a third of ndarray.any()'s cost per tick
-                raise Trip(warning_fault(twin, k * dt))
-            if signals:
-                signum = interrupt.received()  # seen: the deadline is called off
-                raise Trip(Fault(f"interrupted by {interrupt.signal_name(signum or signals[0])}",
-                                 k * dt, "interrupted"))
-            if check is not None:
-                check(k, row, meas, force)
-        except Trip:
-            ctrl[:] = 0.0  # every axis of the gantry stops together
-            raise
-        ctrl[:] = force if delay is None else delay(force)
-
-    return tick
-
-
-def _countdown(tick: Callable[[], None], period: int, stage: Callable[[], None] | None,
-               friction: IdealCoulomb | LuGreFriction | None
-               ) -> Callable[[mujoco.MjModel, mujoco.MjData], None]:
-    """The hook: ``tick`` once every ``period`` calls, ``stage`` at every integrator stage.
-
-    Without stage forces the hook is armed per tick (see the module): it ticks
-    on its one call and takes itself out until :func:`_step_ticks` arms it again.
-    """
-    if stage is None:
-        unset = mujoco.set_mjcb_control
-
-        def armed(model: mujoco.MjModel, d: mujoco.MjData) -> None:
-            tick()
-            unset(None)
-        return armed
-
-    countdown = 1
-
-    def staged(model: mujoco.MjModel, d: mujoco.MjData) -> None:
-        nonlocal countdown
-        stage()
-        if friction is not None and friction.replaying:
-            return  # a friction event re-integrates a step: its tick is done
-        countdown -= 1
-        if not countdown:
-            countdown = period
-            tick()
-    return staged
-
-
-def _step_ticks(twin: GantryTwin, hook: Callable[[mujoco.MjModel, mujoco.MjData], None],
-                armed: bool, substeps: int, ticks: int) -> None:
-    """Advances ``ticks`` control periods of ``substeps`` physics steps, arming ``hook``
-    before each period when it is armed per tick."""
-    if not armed:
-        twin.step(ticks * substeps)
-        return
-    arm = mujoco.set_mjcb_control
-    if twin.friction is None:
-        model, data, step = twin.model, twin.data, mujoco.mj_step
-        for _ in range(ticks):
-            arm(hook)
-            step(model, data, nstep=substeps)
-        return
-    friction_step = twin.friction.step
-    for _ in range(ticks):
-        arm(hook)
-        for _ in range(substeps):
-            friction_step()
-
-
-def _loop(twin: GantryTwin, controller: Controller, reference: Reference, dt: float,
-          limits: Limits | None, injection: Injection | None) -> tuple[_Loop, AxisForces | None]:
-    loop = _Loop(rows=[], update=controller.update)
-    if limits is not None:
-        loop.supervisor = Supervisor(limits, twin.force_limits, dt)
-        loop.check = loop.supervisor.check
-    external = injection.external() if injection is not None else None
-    loop.read, loop.delay, forces = in_loop(twin, dt, len(reference.time), external)
-    if forces is not None:
-        loop.stage, loop.native_stage = forces.apply, forces.native()
-    if injection is not None:
-        loop.corrupt = injection.force()
-    return loop, forces
-
-
-def _python_rows(loop: _Loop, reference: Reference, injection: Injection | None, dt: float
-                 ) -> None:
-    """The set-point rows the Python loop indexes: floats, corrupted by ``injection``,
-    named once final."""
-    rows = reference.rows()
-    if injection is not None:
-        injection.corrupt_setpoints(rows, dt)
-    loop.rows = [Ref._make(row) for row in rows]
-
-
 class Simulation:
     """A closed-loop run stepped a number of ticks at a time: what :func:`simulate` drives in
     chunks, and what an environment steps one agent step at a time (``gantry_twin.suite``).
@@ -338,7 +173,7 @@ class Simulation:
         install_zero_timer()  # see GantryTwin.step
         native_run.warm_up(controller)  # numba compiles before the tick timeout watches
         self.twin, self.controller, self.reference = twin, controller, reference
-        self._substeps = substeps = _substeps(twin.model, control_rate_hz)
+        self._substeps = substeps = substeps_per_tick(twin.model, control_rate_hz)
         self.dt = dt = 1.0 / control_rate_hz
         if not np.allclose(np.diff(reference.time[:2]), dt):
             raise ValueError("reference is not sampled at the control rate")
@@ -347,7 +182,7 @@ class Simulation:
                                                "yaw": [0.0] * n, "base": [0.0] * n}
         self.done = [0]
         """Ticks run (a one-element list: the tick and the watchdog count on it)."""
-        loop, self._forces = _loop(twin, controller, reference, dt, limits, injection)
+        loop, self._forces = make_loop(twin, controller, reference, dt, limits, injection)
         if self._forces is not None:
             self._forces.reset()
         twin.reset(*reference.position[0])
@@ -355,10 +190,10 @@ class Simulation:
         compiled = native_run.plan(twin, controller, reference, per_tick, loop.supervisor, dt,
                                    substeps, loop.native_stage) if native else None
         if compiled is None:
-            _python_rows(loop, reference, injection, dt)
-        self._tick = tick = _make_tick(twin, loop, dt, self._buffers, self.done)
+            python_rows(loop, reference, injection, dt)
+        self._tick = tick = make_tick(twin, loop, dt, self._buffers, self.done)
         calls = _CALLS_PER_STEP.get(int(twin.model.opt.integrator), 1) * substeps
-        callback = _countdown(tick, calls, loop.stage, twin.friction)
+        callback = countdown(tick, calls, loop.stage, twin.friction)
         self._armed = loop.stage is None
         if compiled is None and native and not loop.python_stage:
             compiled = native_run.plan_python(twin, tick, dt, substeps, loop.native_stage)
@@ -387,7 +222,7 @@ class Simulation:
                     if compiled is not None:
                         compiled.step(ticks, done)
                     else:
-                        _step_ticks(self.twin, self._callback, self._armed, self._substeps, ticks)
+                        step_ticks(self.twin, self._callback, self._armed, self._substeps, ticks)
             except Trip as trip:
                 self.fault = trip.fault
             except ControllerOutputError as error:
