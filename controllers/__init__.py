@@ -10,6 +10,7 @@ from gantry_twin.models import GantryParameters
 from .ballbar import BallbarPath, ballbar
 from .base import AXES, DEFAULT_CONTROL_RATE_HZ, Controller
 from .decoupled import Decoupled
+from .fmu import FmuController, is_fmu_spec
 from .independent import FEEDFORWARDS, IndependentAxis
 from .kit import (
     DEFAULT_BANDWIDTH,
@@ -51,6 +52,7 @@ __all__ = [
     "ControllerSpecError",
     "CrossCoupled",
     "Decoupled",
+    "FmuController",
     "IndependentAxis",
     "MasterSlave",
     "Meas",
@@ -123,15 +125,19 @@ def register(name: str, factory: ControllerFactory, description: str) -> None:
 
 
 def check_controller(name: str) -> str:
-    """``name`` if it is registered or a loadable ``FILE.py:NAME``/``module:NAME``;
+    """``name`` if it is registered, a loadable ``FILE.py:NAME``/``module:NAME`` or a
+    controller FMU that instantiates (``FILE.fmu``, ``FILE.fmu:MAP.toml``: ``controllers.fmu``);
     ``ValueError`` (a :class:`ControllerSpecError` for specs) naming it otherwise."""
     if name in CONTROLLERS:
+        return name
+    if is_fmu_spec(name):
+        FmuController(name, 1.0 / DEFAULT_CONTROL_RATE_HZ)  # instantiated: it can be run
         return name
     if ":" in name:
         load_factory(name)
         return name
     raise ValueError(f"unknown controller '{name}' (registered: {', '.join(CONTROLLERS)}; "
-                     "or FILE.py:NAME, package.module:NAME)")
+                     "or FILE.py:NAME, package.module:NAME, FILE.fmu)")
 
 
 def make_controller(name: str, params: GantryParameters, dt: float,
@@ -142,7 +148,9 @@ def make_controller(name: str, params: GantryParameters, dt: float,
         controller = CONTROLLERS[name][0](params, dt, force_limits, bandwidth)
         controller.name = name  # a variant built from another's class carries its own name
         return controller
+    if is_fmu_spec(name):
+        return FmuController(name, dt)
     if ":" in name:
         return UserController(name, params, dt, force_limits, bandwidth)
     raise ValueError(f"unknown controller '{name}' (registered: {', '.join(CONTROLLERS)}; "
-                     "or FILE.py:NAME, package.module:NAME)")
+                     "or FILE.py:NAME, package.module:NAME, FILE.fmu)")

@@ -107,9 +107,10 @@ def train(timesteps: int, newtons: float, seed: int, save: str | None) -> None:
     env = make_env(seed, newtons)
     model = SAC("MlpPolicy", env, learning_starts=2000, buffer_size=200_000, seed=seed,
                 verbose=0)
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=timesteps, progress_bar=False)
-    print(f"SAC: {timesteps} steps of {TASK} trained in {time.perf_counter() - start:.0f} s")
+    print(f"SAC: {timesteps} steps of {TASK} trained in {time.perf_counter() - start:.0f} s "
+          f"wall, {time.process_time() - cpu:.0f} s CPU")
     if save:
         model.save(save)
     print_evaluation(evaluate(lambda obs: model.predict(obs, deterministic=True)[0], newtons,

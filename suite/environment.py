@@ -7,7 +7,7 @@ import math
 import numpy as np
 from dm_control.rl import control
 
-from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, check_controller
+from gantry_twin.controllers import BASELINE, DEFAULT_BANDWIDTH, Bandwidth, check_controller
 from gantry_twin.controllers.compensation import Compensation
 from gantry_twin.models import TABLE_I, GantryParameters
 from gantry_twin.models.realism import EXACT, Realism, parse_realism
@@ -27,7 +27,7 @@ DEFAULT_CONTROL_PERIOD_S = 1e-3
 
 def load(task: str, *, params: GantryParameters | None = None,
          model_params: GantryParameters | None = None, realism: Realism | str | None = None,
-         seed: int | None = None, base_controller: str = "independent",
+         seed: int | None = None, base_controller: str = BASELINE,
          action: str = "residual", control_period_s: float = DEFAULT_CONTROL_PERIOD_S,
          control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
          bandwidth: Bandwidth = DEFAULT_BANDWIDTH, compensation: Compensation | None = None,

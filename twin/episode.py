@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
-from gantry_twin.controllers import DEFAULT_BANDWIDTH, Bandwidth, make_controller
+from gantry_twin.controllers import BASELINE, DEFAULT_BANDWIDTH, Bandwidth, make_controller
 from gantry_twin.controllers.compensation import Compensated, Compensation
 from gantry_twin.controllers.feedforward import AgentForces
 from gantry_twin.models import TABLE_I, GantryParameters
@@ -60,7 +60,7 @@ class Machine:
     model_params: GantryParameters | None = None
     realism: Realism = EXACT
     seed: int | None = None
-    base_controller: str | None = "independent"
+    base_controller: str | None = BASELINE
     control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ
     bandwidth: Bandwidth = DEFAULT_BANDWIDTH
     compensation: Compensation | None = None

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from gantry_twin.controllers import BASELINE, CANDIDATE
 from gantry_twin.controllers.ilc import STRUCTURES
 from gantry_twin.models import GantryParameters
 from gantry_twin.models.realism import Realism
@@ -33,7 +34,7 @@ __all__ = ["CONTROLLERS", "SCENARIOS", "TRIALS", "LearningStudy", "learning_case
            "summarise"]
 
 SCENARIOS = ("p2p-sync", "p2p-diagonal", "ballbar")
-CONTROLLERS = ("independent", "decoupled")
+CONTROLLERS = (BASELINE, CANDIDATE)
 TRIALS = 10
 HEADLINE = {"p2p-sync": "peak_tracking_error_m", "p2p-diagonal": "peak_tracking_error_m",
             "ballbar": "max_radius_error_m"}
@@ -106,7 +107,7 @@ def _wins(rows: Sequence[dict[str, Any]], scenario: str, metric: str) -> float:
                   and k.endswith(f".last.{metric}") and math.isfinite(v)]
         return min(values) if values else math.nan
 
-    pairs = [(best(r, "decoupled"), best(r, "independent")) for r in rows]
+    pairs = [(best(r, CANDIDATE), best(r, BASELINE)) for r in rows]
     pairs = [(d, i) for d, i in pairs if math.isfinite(d) and math.isfinite(i)]
     return sum(d < i for d, i in pairs) / len(pairs) if pairs else math.nan
 

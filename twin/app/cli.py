@@ -50,7 +50,7 @@ Command = Callable[[argparse.Namespace], int]
 
 
 _CONTROLLER_HELP = ("a registered controller (" + ", ".join(CONTROLLERS) + ") or your own, "
-                    "FILE.py:NAME or package.module:NAME")
+                    "FILE.py:NAME or package.module:NAME, or an FMU, FILE.fmu[:MAP.toml]")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -256,8 +256,8 @@ def print_env_bench(result: dict[str, Any]) -> None:
         ("agent steps per second, wall / CPU",
          f"{result['agent_steps_per_s_wall']:.0f} / {result['agent_steps_per_s_cpu']:.0f}"),
         ("through Gymnasium (Shimmy), wall", f"{result['gym_steps_per_s_wall']:.0f} steps/s"),
-        ("environment against bare mj_step", f"{result['ratio']:.2f}x "
-                                             f"({result['realtime_factor']:.1f}x real time)"),
+        ("environment against bare mj_step",
+         f"{result['ratio']:.2f}x ({result['realtime_factor']:.1f} s simulated per CPU second)"),
         ("Gymnasium against bare mj_step", f"{result['gym_ratio']:.2f}x"),
         ("gantry-twin run against bare mj_step", f"{result['run_ratio']:.2f}x"),
         ("episode", f"{result['agent_steps']} agent steps, {result['simulated_s']:.4g} s "
