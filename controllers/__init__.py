@@ -71,6 +71,7 @@ __all__ = [
     "common_yaw",
     "common_yaw_errors",
     "coulomb",
+    "is_fmu_spec",
     "jerk_limited",
     "make_controller",
     "motor_forces",

@@ -97,3 +97,20 @@ def test_a_run_after_a_run_starts_the_fmu_afresh(fmus: dict[str, pathlib.Path]) 
     first = run_scenario(get_scenario("p2p-sync"), law).recording.force
     again = run_scenario(get_scenario("p2p-sync"), law).recording.force
     np.testing.assert_array_equal(first, again)
+
+
+def test_fmu_map_on_the_command_line_names_the_fmus_variables(
+        fmus: dict[str, pathlib.Path], tmp_path: pathlib.Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    built_in, mapped = tmp_path / "built_in.json", tmp_path / "mapped.json"
+    assert main(["run", "p2p-sync", "--controller", "independent-pid",
+                 "--json", str(built_in)]) == 0
+    assert main(["run", "p2p-sync", "--controller", str(fmus["renamed"]),
+                 "--fmu-map", str(fmus["map"]), "--json", str(mapped)]) == 0
+    expected = json.loads(built_in.read_text())["metrics"]
+    for key, value in json.loads(mapped.read_text())["metrics"].items():
+        if isinstance(value, float):
+            assert value == pytest.approx(expected[key], rel=1e-9, abs=1e-12), key
+    capsys.readouterr()
+    assert main(["run", "p2p-sync", "--controller", str(fmus["renamed"])]) == 2
+    assert "no input 'x1'" in capsys.readouterr().err

@@ -38,6 +38,7 @@ from .cli_support import (
     controller_name,
     positive_float,
     positive_int,
+    resolve_fmu_controllers,
     series_path,
 )
 from .failures import FaultError, design_failure
@@ -76,6 +77,11 @@ def _add_viewer(parser: argparse.ArgumentParser, default: str | None = None) -> 
                         help="open the recording in the Rerun viewer (needs a display)")
 
 
+def _add_fmu_map(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--fmu-map", metavar="MAP.toml",
+                        help="the controller FMUs' own variable names (docs/fmi.md)")
+
+
 def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", help="a built-in scenario (see 'gantry-twin scenarios') "
                                          "or a scenario .toml file")
@@ -85,6 +91,7 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--yaw-gain", type=positive_float, default=None, metavar="K",
                         help=f"exaggerate the yaw K times in the 3D scene (default {YAW_GAIN:g})")
     _add_rate(parser)
+    _add_fmu_map(parser)
     parser.add_argument("--max-duration", type=positive_float, default=MAX_DURATION_S,
                         metavar="S", help="longest scenario to run, simulated s "
                                           f"(default {MAX_DURATION_S:g})")
@@ -174,6 +181,7 @@ def _add_frf(sub: Any) -> None:
     add_compensation_option(frf)
     _add_rate(frf)
     _add_tick_timeout(frf)
+    _add_fmu_map(frf)
 
 
 def build_parser(handed: Mapping[str, Command]) -> _Parser:
@@ -304,6 +312,7 @@ def _run_command(argv: Sequence[str] | None, handed: Mapping[str, Command]
     args = None
     try:
         args = build_parser(handed).parse_args(argv)
+        resolve_fmu_controllers(args)
         limit = getattr(args, "tick_timeout", interrupt.DEFAULT_TICK_TIMEOUT_S)
         with interrupt.tick_timeout(limit):
             return int(args.func(args)), False

@@ -37,6 +37,7 @@ __all__ = [
     "positive_int",
     "realism_options",
     "report_faults",
+    "resolve_fmu_controllers",
     "series_path",
     "supervision_options",
     "write_json",
@@ -229,13 +230,39 @@ def write_json(path: str, payload: dict[str, Any]) -> None:
 
 
 def controller_name(text: str) -> str:
-    """argparse type of ``--controller``: registered, or a loadable user controller."""
-    from gantry_twin.controllers import check_controller
+    """argparse type of ``--controller``: registered, or a loadable user controller (a
+    controller FMU is checked once ``--fmu-map`` is known: :func:`resolve_fmu_controllers`)."""
+    from gantry_twin.controllers import check_controller, is_fmu_spec
 
+    if is_fmu_spec(text):
+        return text
     try:
         return check_controller(text)
     except ValueError as error:
         raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def resolve_fmu_controllers(args: argparse.Namespace) -> None:
+    """The controller FMUs of ``args`` (``--controller``, ``--controllers``, ``--baseline``)
+    with ``--fmu-map`` joined (``FILE.fmu:MAP.toml``), each read and instantiated once:
+    ``ValueError`` naming the first that cannot be."""
+    from gantry_twin.controllers import check_controller, is_fmu_spec
+
+    fmu_map = getattr(args, "fmu_map", None)
+
+    def resolved(spec: str) -> str:
+        if not is_fmu_spec(spec):
+            return spec
+        if fmu_map is not None and not spec.endswith(".fmu"):
+            raise ValueError(f"--controller {spec}: give its map in the spec or by "
+                             "--fmu-map, not both")
+        return check_controller(f"{spec}:{fmu_map}" if fmu_map is not None else spec)
+
+    for key in ("controller", "baseline"):
+        if isinstance(getattr(args, key, None), str):
+            setattr(args, key, resolved(getattr(args, key)))
+    if isinstance(getattr(args, "controllers", None), list):
+        args.controllers = [resolved(spec) for spec in args.controllers]
 
 
 def controller_list(text: str) -> list[str]:
