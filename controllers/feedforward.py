@@ -83,9 +83,10 @@ class AgentForces:
         return law._replace(addend=self.action) if isinstance(law, NativeLaw) else None
 
     def reset(self) -> None:
+        """The base controller's reset; the held action stays (the agent's first step sets
+        it before the run's first tick resets the loop)."""
         if self._controller is not None:
             self._controller.reset()
-        self.action[:] = 0.0
 
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         d1, d2, dy = self.action

@@ -24,16 +24,18 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import pathlib
 import shutil
 import tomllib
+import weakref
 from collections.abc import Sequence
 from typing import Any
 
 from .kit import Meas, Ref
 from .user import ControllerError, ControllerOutputError, ControllerSpecError
 
-__all__ = ["INPUTS", "OUTPUTS", "FmuController", "is_fmu_spec", "load_map"]
+__all__ = ["INPUTS", "OUTPUTS", "FmuController", "is_fmu_spec", "load_map", "split_fmu_spec"]
 
 INPUTS = (*(f"{name}_ref" for name in Ref._fields), *Meas._fields)
 """The controller FMU's inputs, in the order ``update(ref, meas)`` gives them."""
@@ -43,14 +45,16 @@ OUTPUTS = ("F1", "F2", "Fy")
 
 def is_fmu_spec(spec: str) -> bool:
     """True for ``FILE.fmu`` and ``FILE.fmu:MAP.toml``."""
-    return spec.endswith(".fmu") or ".fmu:" in spec
+    return spec.endswith(".fmu") or (spec.endswith(".toml") and ".fmu:" in spec)
 
 
-def _split(spec: str) -> tuple[pathlib.Path, pathlib.Path | None]:
-    path, _, mapping = spec.partition(".fmu:")
-    if mapping:
-        return pathlib.Path(path + ".fmu"), pathlib.Path(mapping)
-    return pathlib.Path(spec), None
+def split_fmu_spec(spec: str) -> tuple[str, str | None]:
+    """(``FILE.fmu``, ``MAP.toml`` or None) of a controller FMU's spec (split at the last
+    ``.fmu:``: a folder's name may hold one)."""
+    if spec.endswith(".fmu"):
+        return spec, None
+    path, _, mapping = spec.rpartition(".fmu:")
+    return path + ".fmu", mapping
 
 
 def load_map(path: pathlib.Path, spec: str) -> dict[str, str]:
@@ -60,7 +64,7 @@ def load_map(path: pathlib.Path, spec: str) -> dict[str, str]:
         table = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
         raise ControllerSpecError(f"--controller {spec}: cannot read the map {path}: "
-                                  f"{error}") from None
+                                  f"{_line(error)}") from None
     for key, value in table.items():
         if key not in INPUTS + OUTPUTS:
             raise ControllerSpecError(f"--controller {spec}: {path}: unknown key {key!r} "
@@ -80,7 +84,7 @@ def _description(path: pathlib.Path, spec: str) -> Any:
         description = read_model_description(str(path))
     except Exception as error:  # FMPy raises what the zip or the XML parser raise
         raise ControllerSpecError(f"--controller {spec}: {path} is not an FMU: "
-                                  f"{type(error).__name__}: {error}") from None
+                                  f"{_line(error)}") from None
     if description.fmiVersion != "2.0" or description.coSimulation is None:
         raise ControllerSpecError(f"--controller {spec}: {path} is not an FMI 2.0 "
                                   "co-simulation FMU")
@@ -102,7 +106,59 @@ def _references(description: Any, names: dict[str, str], spec: str) -> tuple[lis
                                       f"{variable.type} {variable.causality}, not a Real "
                                       f"{causality}")
         refs[causality].append(variable.valueReference)
+    every = refs["input"] + refs["output"]
+    if len(set(every)) != len(every):
+        raise ControllerSpecError(f"--controller {spec}: two of the convention's names map to "
+                                  "one variable of the FMU")
     return refs["input"], refs["output"]
+
+
+class _Instance:
+    """One extracted FMU and its live instance. It holds no reference to its controller, so
+    :func:`weakref.finalize` can close it when the controller goes."""
+
+    def __init__(self, description: Any, unzipped: str, name: str) -> None:
+        self.description, self.unzipped, self.name = description, unzipped, name
+        self.slave: Any = None
+        self.state = "none"
+        """none, instantiated, initialised, or error / fatal (the status an FMI call gave:
+        after an error only freeInstance is allowed, after a fatal nothing)."""
+
+    def instantiate(self) -> None:
+        from fmpy.fmi2 import FMU2Slave
+
+        here = os.getcwd()  # FMPy changes into the binaries' folder to load them
+        try:
+            slave = FMU2Slave(guid=self.description.guid, unzipDirectory=self.unzipped,
+                              modelIdentifier=self.description.coSimulation.modelIdentifier,
+                              instanceName=self.name)
+        finally:
+            os.chdir(here)
+        try:
+            slave.instantiate()
+        except Exception:
+            slave.freeLibrary()
+            raise
+        self.slave, self.state = slave, "instantiated"
+
+    def close(self) -> None:
+        """Terminates and frees the instance as far as its state allows."""
+        slave, state = self.slave, self.state
+        self.slave, self.state = None, "none"
+        if slave is None:
+            return
+        with contextlib.suppress(Exception):
+            if state == "initialised":
+                slave.terminate()
+        with contextlib.suppress(Exception):
+            if state == "fatal":
+                slave.freeLibrary()
+            else:
+                slave.freeInstance()  # and the library: a new instance loads it anew
+
+    def dispose(self) -> None:
+        self.close()
+        shutil.rmtree(self.unzipped, ignore_errors=True)
 
 
 class FmuController:
@@ -115,61 +171,63 @@ class FmuController:
 
     def __init__(self, spec: str, dt: float) -> None:
         from fmpy import extract
-        from fmpy.fmi2 import FMU2Slave
 
-        path, map_path = _split(spec)
+        fmu, map_file = split_fmu_spec(spec)
+        path = pathlib.Path(fmu)
         description = _description(path, spec)
-        names = load_map(map_path, spec) if map_path is not None else {}
+        names = load_map(pathlib.Path(map_file), spec) if map_file is not None else {}
         self._inputs, self._outputs = _references(description, names, spec)
         self.spec, self.dt = spec, dt
         self.name = path.stem
         self.loops: tuple[Any, ...] = ()
         self.design = f"FMU {path.name} ({description.modelName}), one doStep per tick"
-        self._unzipped = extract(str(path))
-        self._tick, self._initialised, self._instantiated = 0, False, False
-        self._new_slave = lambda: FMU2Slave(
-            guid=description.guid, unzipDirectory=self._unzipped,
-            modelIdentifier=description.coSimulation.modelIdentifier, instanceName=self.name)
+        self._tick = 0
         try:
-            self._instantiate()
+            unzipped = extract(str(path))
         except Exception as error:
-            self._remove()
+            raise ControllerSpecError(f"--controller {spec}: cannot extract {path}: "
+                                      f"{_line(error)}") from None
+        self._instance = _Instance(description, unzipped, self.name)
+        weakref.finalize(self, self._instance.dispose)
+        try:
+            self._instance.instantiate()
+        except Exception as error:
+            self._instance.dispose()
             raise ControllerSpecError(f"--controller {spec}: the FMU failed to instantiate: "
-                                      f"{type(error).__name__}: {error}") from None
-
-    def _instantiate(self) -> None:
-        self._slave = self._new_slave()  # freeInstance unloads the library: a new one
-        self._slave.instantiate()
-        self._instantiated = True
-
-    def _remove(self) -> None:
-        shutil.rmtree(self._unzipped, ignore_errors=True)
+                                      f"{_line(error)}") from None
 
     def _error(self, what: str, error: BaseException) -> ControllerError:
+        status = getattr(error, "status", None)
+        if status in (3, 4):  # fmi2Error, fmi2Fatal
+            self._instance.state = "error" if status == 3 else "fatal"
         return ControllerError(f"controller {self.spec}: {what} failed at t = "
-                               f"{self._tick * self.dt:.4f} s: {type(error).__name__}: {error}")
+                               f"{self._tick * self.dt:.4f} s: {_line(error)}")
 
     def reset(self) -> None:
-        """The FMU initialised at t = 0; after a first run, a new instance of it (not every
-        FMU implements ``fmi2Reset``)."""
+        """The FMU initialised at t = 0, in a new instance unless the present one was just
+        made (not every FMU implements ``fmi2Reset``)."""
+        instance = self._instance
+        self._tick = 0
         try:
-            if self._initialised:
-                self._close()
-                self._instantiate()
-            self._slave.setupExperiment(startTime=0.0)
-            self._slave.enterInitializationMode()
-            self._slave.exitInitializationMode()
+            if instance.state != "instantiated":
+                instance.close()
+                instance.instantiate()
+            instance.state = "initialising"
+            instance.slave.setupExperiment(startTime=0.0)
+            instance.slave.enterInitializationMode()
+            instance.slave.exitInitializationMode()
         except Exception as error:
             raise self._error("initialisation", error) from None
-        self._tick, self._initialised = 0, True
+        instance.state = "initialised"
 
     def update(self, ref: Sequence[float], meas: Sequence[float]) -> tuple[float, float, float]:
         """The FMU's forces (F1, F2, Fy), N, after one ``doStep`` of ``dt`` from t_k."""
+        slave = self._instance.slave
         try:
-            self._slave.setReal(self._inputs, [*ref, *meas])
-            self._slave.doStep(currentCommunicationPoint=self._tick * self.dt,
-                               communicationStepSize=self.dt)
-            f1, f2, fy = self._slave.getReal(self._outputs)
+            slave.setReal(self._inputs, [*ref, *meas])
+            slave.doStep(currentCommunicationPoint=self._tick * self.dt,
+                         communicationStepSize=self.dt)
+            f1, f2, fy = slave.getReal(self._outputs)
         except Exception as error:
             raise self._error("doStep", error) from None
         self._tick += 1
@@ -178,16 +236,8 @@ class FmuController:
                                         "forces must be finite")
         return f1, f2, fy
 
-    def _close(self) -> None:
-        if self._initialised:
-            self._initialised = False
-            self._slave.terminate()
-        if self._instantiated:
-            self._instantiated = False
-            self._slave.freeInstance()
 
-    def __del__(self) -> None:
-        with contextlib.suppress(Exception):  # a finished run's FMU that fails to close
-            self._close()
-        if hasattr(self, "_unzipped"):
-            self._remove()
+def _line(error: BaseException) -> str:
+    """An exception as one line: its type and its message's first line."""
+    text = str(error).strip().splitlines()
+    return f"{type(error).__name__}: {text[0]}" if text else type(error).__name__

@@ -20,6 +20,7 @@ from gantry_twin.twin.app.bench import bare_step_time
 from gantry_twin.twin.machine import GantryTwin
 from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ, simulate
 from gantry_twin.twin.scenarios import get_scenario
+from gantry_twin.twin.supervision import DEFAULT_LIMITS
 
 from .environment import DEFAULT_CONTROL_PERIOD_S, load
 from .gym import GantryEnv
@@ -49,7 +50,8 @@ def _run_time(controller: str) -> float:
     law = make_controller(controller, twin.params, 1.0 / DEFAULT_CONTROL_RATE_HZ,
                           twin.force_limits)
     start = time.process_time()
-    simulate(twin, law, get_scenario(BENCH_TASK).reference(DEFAULT_CONTROL_RATE_HZ))
+    simulate(twin, law, get_scenario(BENCH_TASK).reference(DEFAULT_CONTROL_RATE_HZ),
+             limits=DEFAULT_LIMITS)  # supervised, as the environment's episodes are
     return time.process_time() - start
 
 

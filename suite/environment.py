@@ -53,6 +53,9 @@ def load(task: str, *, params: GantryParameters | None = None,
     real = parse_realism(realism) if isinstance(realism, str) else (realism or EXACT)
     if action == "residual":
         check_controller(base_controller)
+    if seed is not None and not 0 <= seed < 2**32:
+        raise ValueError(f"seed must be in [0, 2**32) for an environment (dm_control's "
+                         f"random state, Gymnasium's reset(seed=...)), got {seed}")
     seed = resolve_seed(real, seed)
     machine = Machine(params or TABLE_I, model_params, real, seed,
                       base_controller if action == "residual" else None, control_rate_hz,

@@ -108,6 +108,7 @@ class GantryTask(base.Task):
         self.episode = Episode(self.twin, self.agent, self._scenarios(self.random), self.machine)
         physics.episode = self.episode
         self._previous[:] = 0.0
+        self.agent.action[:] = 0.0
         self._change, self._reward, self._start = 0.0, 1.0, 0
 
     def action_spec(self, physics: LoopPhysics) -> specs.BoundedArray:

@@ -114,3 +114,22 @@ def test_fmu_map_on_the_command_line_names_the_fmus_variables(
     capsys.readouterr()
     assert main(["run", "p2p-sync", "--controller", str(fmus["renamed"])]) == 2
     assert "no input 'x1'" in capsys.readouterr().err
+
+
+def test_a_run_after_a_faulted_run_starts_a_new_instance(fmus: dict[str, pathlib.Path]) -> None:
+    from gantry_twin.controllers import make_controller
+
+    twin = GantryTwin()
+    law = make_controller(str(fmus["fails"]), twin.params, 1e-4, twin.force_limits)
+    for _ in range(2):
+        fault = run_scenario(get_scenario("p2p-sync"), law).recording.fault
+        assert fault is not None and fault.name == "controller_error"
+        assert fault.time == pytest.approx(0.05, abs=2e-4)
+
+
+def test_a_spec_is_split_at_its_last_fmu() -> None:
+    from gantry_twin.controllers.fmu import is_fmu_spec, split_fmu_spec
+
+    assert split_fmu_spec("runs.fmu:old/ctrl.fmu") == ("runs.fmu:old/ctrl.fmu", None)
+    assert split_fmu_spec("a.fmu.d/c.fmu:m.toml") == ("a.fmu.d/c.fmu", "m.toml")
+    assert not is_fmu_spec("mylab.fmu:make")  # a module's NAME, not an FMU's map

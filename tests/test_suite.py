@@ -126,6 +126,15 @@ def test_a_residual_at_the_force_limit_trips_the_supervision() -> None:
     assert env.step(np.zeros(3)).first()  # and the next episode starts
 
 
+def test_the_first_action_of_an_episode_is_applied_from_the_first_tick() -> None:
+    env = suite.load("p2p-sync", action="forces")
+    for _ in range(2):  # and again in the next episode
+        env.reset()
+        env.step(np.array([100.0, -50.0, 20.0]))
+        _, forces = env.task.episode.simulation.measured(0, 10)
+        np.testing.assert_array_equal(forces, np.tile([100.0, -50.0, 20.0], (10, 1)))
+
+
 def test_a_non_finite_action_is_refused_and_nothing_breaks() -> None:
     env = suite.load("p2p-sync")
     env.reset()

@@ -55,6 +55,7 @@ import numpy as np
 
 from gantry_twin.controllers import check_controller
 from gantry_twin.controllers.compensation import Compensation, load_compensation
+from gantry_twin.controllers.fmu import is_fmu_spec, split_fmu_spec
 from gantry_twin.models import TABLE_I, GantryParameters, load_parameters
 from gantry_twin.models.realism import EXACT, Realism, parse_realism
 from gantry_twin.models.validation import check_keys, check_number, read_toml
@@ -350,7 +351,11 @@ def _string(key: str, value: Any) -> str:
 
 
 def _resolve(name: str, folder: pathlib.Path, suffix: str) -> str:
-    """A built-in name stays as it is; a file (``.toml``, ``FILE.py:NAME``) becomes absolute."""
+    """A built-in name stays as it is; a file (``.toml``, ``FILE.py:NAME``, ``FILE.fmu``,
+    ``FILE.fmu:MAP.toml``) becomes absolute."""
+    if suffix == ".py" and is_fmu_spec(name):
+        fmu, mapping = split_fmu_spec(name)
+        return ":".join(str((folder / part).resolve()) for part in (fmu, mapping) if part)
     if suffix == ".py" and ".py:" in name:
         file, _, attr = name.rpartition(":")
         return f"{(folder / file).resolve()}:{attr}"
