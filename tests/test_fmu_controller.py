@@ -8,9 +8,9 @@ import pathlib
 
 import numpy as np
 import pytest
-from fmu_builder import build_pid_fmu
 
 from gantry_twin.cli import main
+from gantry_twin.twin.fmu_export import build_pid_fmu
 from gantry_twin.twin.machine import GantryTwin
 from gantry_twin.twin.scenarios import get_scenario
 from gantry_twin.twin.session import run_scenario

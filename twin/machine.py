@@ -78,6 +78,9 @@ class GantryTwin:
         """Motor force limits F1, F2, Fy, N."""
         self.encoder_slice = self._sensor_slice(ENCODERS)
         """Slice of sensordata holding the encoders, in ENCODERS order."""
+        joints = [int(self.model.sensor(name).objid[0]) for name in ENCODERS]
+        self._encoder_qpos = [int(self.model.jnt_qposadr[j]) for j in joints[:3]]
+        self._encoder_qvel = [int(self.model.jnt_dofadr[j]) for j in joints[3:]]
         self.yaw_index = int(self.model.joint("flex1").qposadr[0])
         """qpos index of the cross-arm's yaw Θ (flexure 1)."""
         base = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, "base_x")
@@ -153,6 +156,13 @@ class GantryTwin:
         if self.friction is not None:
             self.friction.stick_all()  # at rest: every axis held by static friction
 
+    def true_encoders(self) -> list[float]:
+        """The encoders' true values now (x1, x2, y, m, then m/s), from qpos and qvel: what
+        the jointpos and jointvel sensors read at the next step (sensordata is the last
+        step's start)."""
+        return [float(self.data.qpos[i]) for i in self._encoder_qpos] + [
+            float(self.data.qvel[i]) for i in self._encoder_qvel]
+
     def yaw(self) -> float:
         """Cross-arm yaw Θ, rad (the flexure-1 angle)."""
-        return float(self.physics.named.data.qpos["flex1"])
+        return float(self.data.qpos[self.yaw_index])

@@ -48,7 +48,15 @@ from .injection import Injection
 from .machine import GantryTwin
 from .native import install_zero_timer
 from .supervision import Fault, Limits, Trip
-from .ticks import countdown, make_loop, make_tick, python_rows, step_ticks, substeps_per_tick
+from .ticks import (
+    ReadAhead,
+    countdown,
+    make_loop,
+    make_tick,
+    python_rows,
+    step_ticks,
+    substeps_per_tick,
+)
 
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
@@ -160,7 +168,8 @@ class Simulation:
     """A closed-loop run stepped a number of ticks at a time: what :func:`simulate` drives in
     chunks, and what an environment steps one agent step at a time (``gantry_twin.suite``).
 
-    Arguments as :func:`simulate`'s. The MuJoCo hook is installed only while
+    Arguments as :func:`simulate`'s; ``read_ahead`` lets :meth:`next_reading` take a
+    realism's reading of the next tick before it runs. The MuJoCo hook is installed only while
     :meth:`advance` steps (another run may step in between); :meth:`finish` gives the
     recording. The run is the same, to the last bit, however its ticks are split.
     """
@@ -168,7 +177,7 @@ class Simulation:
     def __init__(self, twin: GantryTwin, controller: Controller, reference: Reference, *,
                  control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ,
                  limits: Limits | None = None, injection: Injection | None = None,
-                 native: bool = True) -> None:
+                 native: bool = True, read_ahead: bool = False) -> None:
         _refuse_if_busy()  # before any mj_forward would call the foreign hook
         install_zero_timer()  # see GantryTwin.step
         native_run.warm_up(controller)  # numba compiles before the tick timeout watches
@@ -183,6 +192,9 @@ class Simulation:
         self.done = [0]
         """Ticks run (a one-element list: the tick and the watchdog count on it)."""
         loop, self._forces = make_loop(twin, controller, reference, dt, limits, injection)
+        self._ahead = ReadAhead(loop.read) if read_ahead and loop.read is not None else None
+        if self._ahead is not None:
+            loop.read = self._ahead
         if self._forces is not None:
             self._forces.reset()
         twin.reset(*reference.position[0])
@@ -243,6 +255,15 @@ class Simulation:
             finally:
                 if compiled is not None and (self.fault is not None or done[0] >= self.ticks):
                     compiled.close()
+
+    def next_reading(self) -> list[float]:
+        """The encoders (x1, x2, y, m, then m/s) as the next tick reads them, from the state
+        now (``read_ahead`` when a realism reads them): what a plant shows between ticks."""
+        true = self.twin.true_encoders()
+        k = self.done[0]
+        if self._ahead is None or k >= self.ticks:
+            return true
+        return self._ahead.peek(k, true)
 
     def measured(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
         """The encoders (stop - start, 6: x1, x2, y, m, then m/s) and the forces (stop -

@@ -36,6 +36,7 @@ if TYPE_CHECKING:
 __all__ = [
     "AXES",
     "DEFAULT_LIMITS",
+    "FAULTS",
     "MECHANICAL_DESYNC_M",
     "TRIPS",
     "Fault",
@@ -143,6 +144,9 @@ TRIPS = ("", "nonfinite_setpoint", "nonfinite_measurement", "nonfinite_force", "
          "following_error", "force_saturation")
 """The supervision's trips by code (0: none), as :func:`supervise` returns them."""
 _DESYNC, _FOLLOWING, _SATURATION = 4, 5, 6
+FAULTS = (*TRIPS[1:], "mujoco_warning", "mujoco_error", "controller_error",
+          "bad_controller_output", "controller_timeout", "interrupted")
+"""Every :attr:`Fault.name` a run can stop with (the trips first, in their order)."""
 
 
 @compiled

@@ -27,8 +27,8 @@ from .machine import GantryTwin
 from .plant import AxisForces, in_loop
 from .supervision import Fault, Limits, Supervisor, Trip, warning_fault
 
-__all__ = ["Loop", "countdown", "make_loop", "make_tick", "python_rows", "step_ticks",
-           "substeps_per_tick"]
+__all__ = ["Loop", "ReadAhead", "countdown", "make_loop", "make_tick", "python_rows",
+           "step_ticks", "substeps_per_tick"]
 
 
 def substeps_per_tick(model: mujoco.MjModel, rate_hz: float) -> int:
@@ -66,6 +66,26 @@ class Loop:
     def python_stage(self) -> bool:
         """True when a force at every integrator stage needs the Python hook."""
         return self.stage is not None and self.native_stage is None
+
+
+class ReadAhead:
+    """A realism's read that can be taken before its tick: :meth:`peek` reads tick ``k``
+    once, and the tick's own call then gets that same reading (a read has state: the
+    encoders' last count gives the velocity)."""
+
+    def __init__(self, read: Callable[[int, list[float]], list[float]]) -> None:
+        self._read = read
+        self._k = -1
+        self._values: list[float] = []
+
+    def peek(self, k: int, true: list[float]) -> list[float]:
+        """Tick ``k``'s reading of the encoders' ``true`` values (what the tick will get)."""
+        if k != self._k:
+            self._k, self._values = k, self._read(k, true)
+        return list(self._values)
+
+    def __call__(self, k: int, true: list[float]) -> list[float]:
+        return list(self._values) if k == self._k else self._read(k, true)
 
 
 def make_tick(twin: GantryTwin, loop: Loop, dt: float, buffers: dict[str, list[Any]],

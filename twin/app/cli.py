@@ -268,6 +268,15 @@ def build_parser(handed: Mapping[str, Command]) -> _Parser:
     _command(sub, "verify", "measure the twin against the analytic model", commands.cmd_verify,
              json_help="write the measurements as JSON")
 
+    fmu = _command(sub, "fmu", "write the twin as an FMI 2.0 co-simulation FMU",
+                   commands.cmd_fmu)
+    fmu.add_argument("fmu", metavar="OUT.fmu", help="the FMU to write")
+    add_realism_options(fmu)
+    fmu.add_argument("--start", nargs=2, type=float, default=(0.0, 0.0), metavar=("X", "Y"),
+                     help="where the stage starts at rest, m (default 0 0; the FMU's "
+                          "X_start and Y_start parameters)")
+    _add_rate(fmu)
+
     bench = _command(sub, "bench", "closed-loop cost against bare mj_step", commands.cmd_bench,
                      machine=False, json_help="write the figures as JSON")
     bench.add_argument("--repeats", type=int, default=5, help="best of N (default 5)")
@@ -281,6 +290,9 @@ def build_parser(handed: Mapping[str, Command]) -> _Parser:
     bench.add_argument("--env", action="store_true",
                        help="time the suite's residual environment instead (1 ms agent "
                             "steps on p2p-sync) against bare mj_step and run")
+    bench.add_argument("--fmu", action="store_true",
+                       help="time a PID controller FMU (built here) per tick against the "
+                            "same law in Python, on p2p-sync")
     _add_viewer(_command(sub, "demo", "the main job on the built-in twin", handed["demo"],
                          machine=False), default="demo.rrd")
     return parser

@@ -188,6 +188,25 @@ def cmd_model(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fmu(args: argparse.Namespace) -> int:
+    from gantry_twin.twin.fmu_export import export_fmu
+    from gantry_twin.twin.fmu_slave import NEEDS
+
+    if not str(args.fmu).endswith(".fmu"):
+        raise InputError(f"OUT.fmu {args.fmu!r}: the FMU's file name must end in .fmu")
+    check_outputs(args)
+    params = machine_params(args.params)
+    seed = realism_options(args)["seed"]
+    try:
+        write_output(args.fmu, lambda path: export_fmu(
+            path, params, args.realism or "exact", seed, tuple(args.start), args.control_rate))
+    except ValueError as error:
+        raise InputError(str(error)) from None
+    print(f"wrote {args.fmu}: FMI 2.0 co-simulation, inputs F1 F2 Fy (N), outputs x1 x2 y "
+          f"vx1 vx2 vy yaw fault. {NEEDS}")
+    return 0
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     from gantry_twin.twin.fidelity import fidelity_report
 
@@ -216,6 +235,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         result = run_env_bench(repeats=args.repeats, controller=args.controller)
         tables.print_env_bench(result)
+        if args.json is not None:
+            write_json(args.json, result)
+        return 0
+    if args.fmu:
+        from .fmu_bench import run_fmu_bench
+
+        result = run_fmu_bench(repeats=args.repeats)
+        tables.print_fmu_bench(result)
         if args.json is not None:
             write_json(args.json, result)
         return 0

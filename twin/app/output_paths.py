@@ -21,7 +21,7 @@ from .cli_support import InputError
 __all__ = ["FILE_OUTPUTS", "check_outputs", "input_files"]
 
 FILE_OUTPUTS = ("json", "rrd", "series", "png", "markdown", "save_params",
-                "save_compensation", "xml")
+                "save_compensation", "xml", "fmu")
 """The options naming an output file (``compare --series`` names a folder)."""
 _FOLDER_OUTPUTS = ("out",)
 _INPUTS = ("params", "model_params", "compensation", "realism", "scenario")

@@ -265,6 +265,24 @@ def print_env_bench(result: dict[str, Any]) -> None:
     ])
 
 
+def print_fmu_bench(result: dict[str, Any]) -> None:
+    """``gantry-twin bench --fmu``."""
+    cost, cpu = result["controller_us_per_tick"], result["run_cpu_s"]
+    print_table([
+        ("run", f"{result['scenario']}, {result['controller']}, {result['ticks']} ticks, "
+                f"best of {result['repeats']}"),
+        ("controller FMU (PythonFMU through FMPy)",
+         f"{cost['fmu']:.1f} µs per tick (run {cpu['fmu']:.3f} s CPU)"),
+        ("the same law from the Python tick",
+         f"{cost['python']:.1f} µs per tick (run {cpu['python']:.3f} s CPU)"),
+        ("the same law compiled", f"{cost['compiled']:.1f} µs per tick (run "
+                                  f"{cpu['compiled']:.3f} s CPU)"),
+        ("FMU over Python, per tick", f"{result['fmu_over_python']:.1f}x "
+                                      f"(runs: {result['fmu_run_over_python_run']:.2f}x)"),
+        ("bare mj_step of the run", f"{result['bare_s']:.3f} s CPU"),
+    ])
+
+
 def print_study_bench(result: dict[str, Any]) -> None:
     """``gantry-twin bench --study``."""
     n = result["workers"]
