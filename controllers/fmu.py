@@ -35,7 +35,8 @@ from typing import Any
 from .kit import Meas, Ref
 from .user import ControllerError, ControllerOutputError, ControllerSpecError
 
-__all__ = ["INPUTS", "OUTPUTS", "FmuController", "is_fmu_spec", "load_map", "split_fmu_spec"]
+__all__ = ["INPUTS", "OUTPUTS", "FmuController", "error_line", "is_fmu_spec", "load_map",
+           "split_fmu_spec"]
 
 INPUTS = (*(f"{name}_ref" for name in Ref._fields), *Meas._fields)
 """The controller FMU's inputs, in the order ``update(ref, meas)`` gives them."""
@@ -64,7 +65,7 @@ def load_map(path: pathlib.Path, spec: str) -> dict[str, str]:
         table = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
         raise ControllerSpecError(f"--controller {spec}: cannot read the map {path}: "
-                                  f"{_line(error)}") from None
+                                  f"{error_line(error)}") from None
     for key, value in table.items():
         if key not in INPUTS + OUTPUTS:
             raise ControllerSpecError(f"--controller {spec}: {path}: unknown key {key!r} "
@@ -84,7 +85,7 @@ def _description(path: pathlib.Path, spec: str) -> Any:
         description = read_model_description(str(path))
     except Exception as error:  # FMPy raises what the zip or the XML parser raise
         raise ControllerSpecError(f"--controller {spec}: {path} is not an FMU: "
-                                  f"{_line(error)}") from None
+                                  f"{error_line(error)}") from None
     if description.fmiVersion != "2.0" or description.coSimulation is None:
         raise ControllerSpecError(f"--controller {spec}: {path} is not an FMI 2.0 "
                                   "co-simulation FMU")
@@ -186,7 +187,7 @@ class FmuController:
             unzipped = extract(str(path))
         except Exception as error:
             raise ControllerSpecError(f"--controller {spec}: cannot extract {path}: "
-                                      f"{_line(error)}") from None
+                                      f"{error_line(error)}") from None
         self._instance = _Instance(description, unzipped, self.name)
         weakref.finalize(self, self._instance.dispose)
         try:
@@ -194,14 +195,14 @@ class FmuController:
         except Exception as error:
             self._instance.dispose()
             raise ControllerSpecError(f"--controller {spec}: the FMU failed to instantiate: "
-                                      f"{_line(error)}") from None
+                                      f"{error_line(error)}") from None
 
     def _error(self, what: str, error: BaseException) -> ControllerError:
         status = getattr(error, "status", None)
         if status in (3, 4):  # fmi2Error, fmi2Fatal
             self._instance.state = "error" if status == 3 else "fatal"
         return ControllerError(f"controller {self.spec}: {what} failed at t = "
-                               f"{self._tick * self.dt:.4f} s: {_line(error)}")
+                               f"{self._tick * self.dt:.4f} s: {error_line(error)}")
 
     def reset(self) -> None:
         """The FMU initialised at t = 0, in a new instance unless the present one was just
@@ -237,7 +238,7 @@ class FmuController:
         return f1, f2, fy
 
 
-def _line(error: BaseException) -> str:
+def error_line(error: BaseException) -> str:
     """An exception as one line: its type and its message's first line."""
     text = str(error).strip().splitlines()
     return f"{type(error).__name__}: {text[0]}" if text else type(error).__name__

@@ -52,6 +52,7 @@ __all__ = [
     "load_realism",
     "parse_realism",
     "phenomena",
+    "realism_file",
     "register_phenomenon",
     "unregister_phenomenon",
 ]
@@ -189,12 +190,28 @@ def load_realism(path: str | pathlib.Path) -> Realism:
         raise RealismFileError(f"{path}: {error}") from None
 
 
-def parse_realism(text: str) -> Realism:
-    """``paper``, ``exact``, phenomena of the paper set (``base,encoder``), or a TOML file."""
+def _named(text: str) -> tuple[str, ...] | None:
+    """The phenomena ``text`` names (``paper``: all, ``exact``: none), or None for a file."""
     if text == "exact":
-        return EXACT
+        return ()
     names = tuple(part.strip() for part in text.split(","))
     if text == "paper" or all(name in PHENOMENA for name in names):
+        return names
+    return None
+
+
+def realism_file(text: str) -> pathlib.Path | None:
+    """The file ``--realism text`` reads, or None when ``text`` names a set (a name wins
+    over a file of that name)."""
+    return None if _named(text) is not None else pathlib.Path(text)
+
+
+def parse_realism(text: str) -> Realism:
+    """``paper``, ``exact``, phenomena of the paper set (``base,encoder``), or a TOML file."""
+    names = _named(text)
+    if names == ():
+        return EXACT
+    if names is not None:
         paper = load_realism(PAPER_REALISM_TOML)
         return paper if text == "paper" else paper.only(names)
     path = pathlib.Path(text)

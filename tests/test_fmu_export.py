@@ -220,6 +220,7 @@ def test_gantry_twin_fmu_writes_it(tmp_path: pathlib.Path,
 
 @pytest.mark.parametrize(("argv", "words"), [
     (["fmu", "twin.txt"], "must end in .fmu"),
+    (["fmu", ".fmu"], "must end in .fmu"),
     (["fmu", "twin.fmu", "--start", "0.5", "0"], "start X = 0.5 m leaves"),
     (["fmu", "twin.fmu", "--realism", "bogus"], "--realism 'bogus'"),
     (["fmu", "twin.fmu", "--params", "missing.toml"], "missing.toml")])
@@ -231,3 +232,37 @@ def test_bad_fmu_options_are_one_line_and_exit_2(
     err = capsys.readouterr().err
     assert words in err and len(err.strip().splitlines()) == 1
     assert not list(tmp_path.glob("*.fmu"))
+
+
+@pytest.mark.parametrize(("start_values", "stop", "words"), [
+    ({"m_b": -1.0}, 0.01, "parameter 'm_b' must be > 0"),
+    ({"X_start": 0.5}, 0.01, "start X = 0.5 m leaves"),
+    ({}, 1e9, "stop time must be within 120 s"),
+])
+def test_a_bad_parameter_or_stop_time_is_refused_not_fatal(
+        fmus: dict[str, pathlib.Path], start_values: dict[str, float], stop: float,
+        words: str) -> None:
+    """An exception out of a PythonFMU slave is fmi2Fatal and PythonFMU 0.7 then frees its
+    objects twice (a crash at the next load): the slave refuses instead, three times over in
+    one process."""
+    messages: list[list[tuple[int, str]]] = []
+    for _ in range(3):
+        messages.append([])
+        result = simulate_fmu(str(fmus["exact"]), stop_time=stop, step_size=DT,
+                              output_interval=DT, output=["x1"], start_values=start_values,
+                              debug_logging=True,
+                              logger=lambda env, name, status, category, message:
+                              messages[-1].append((status, message.decode())))
+        assert (result["time"] == 0.0).all()
+        assert any(status == 3 and words in text for status, text in messages[-1]), messages
+
+
+def test_a_step_from_no_finite_time_is_refused(fmus: dict[str, pathlib.Path]) -> None:
+    fmu, refs = _slave(fmus["exact"], 0.1)
+    try:
+        for time, step in ((float("nan"), DT), (0.0, float("inf")), (0.0, float("nan"))):
+            with pytest.raises(FMICallException, match="discard"):
+                fmu.doStep(currentCommunicationPoint=time, communicationStepSize=step)
+        assert fmu.getReal([refs["x1"]]) == [START[0]]
+    finally:
+        fmu.freeInstance()

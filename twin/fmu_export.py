@@ -20,7 +20,7 @@ import uuid
 
 from gantry_twin.controllers.fmu import INPUTS, OUTPUTS
 from gantry_twin.models import TABLE_I, GantryParameters
-from gantry_twin.models.realism import parse_realism
+from gantry_twin.models.realism import parse_realism, realism_file
 
 from .fmu_plant import Plant
 from .fmu_slave import CONFIG, NEEDS
@@ -75,7 +75,7 @@ def export_fmu(out: str | pathlib.Path, params: GantryParameters = TABLE_I,
     with tempfile.TemporaryDirectory(prefix="gantry_twin_fmu_") as folder:
         work = pathlib.Path(folder)
         spec = realism
-        if spec.endswith(".toml") or pathlib.Path(spec).is_file():
+        if realism_file(spec) is not None:
             shutil.copyfile(spec, work / "realism.toml")
             spec = "realism.toml"
         lines = [f"# {NEEDS}", f"realism = {spec!r}", f"control_rate_hz = {control_rate_hz!r}",

@@ -85,11 +85,13 @@ class Plant:
         """The ticks of a communication step ``step`` (s) from ``time`` (s); ``StepError``
         when the step is not whole ticks, ``time`` is not the plant's, or the step runs
         past the horizon."""
+        if not (math.isfinite(step) and math.isfinite(time)):
+            raise StepError(f"step of {step!r} s from t = {time!r} s: not a finite time")
         n = round(step / self.dt)
-        if n < 1 or abs(step / self.dt - n) > 1e-6:
+        if n < 1 or not abs(step / self.dt - n) <= 1e-6:
             raise StepError(f"communication step {step!r} s is not a whole number of the "
                             f"twin's {self.dt * 1e3:g} ms ticks")
-        if abs(time / self.dt - self.ticks) > 1e-6:
+        if not abs(time / self.dt - self.ticks) <= 1e-6:
             raise StepError(f"step from t = {time!r} s, but the twin is at t = "
                             f"{self.time!r} s")
         if self.ticks + n >= self.simulation.ticks:

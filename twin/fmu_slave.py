@@ -25,7 +25,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from gantry_twin.controllers.fmu import INPUTS, OUTPUTS
+from gantry_twin.controllers.fmu import INPUTS, OUTPUTS, error_line
 from gantry_twin.models import GantryParameters
 from gantry_twin.models.realism import parse_realism
 from gantry_twin.models.validation import read_toml
@@ -45,6 +45,9 @@ NEEDS = ("This FMU calls Python: the importing process must load a CPython 3.11 
          "whose packages hold gantry-twin (pip install gantry-twin) and PythonFMU; FMPy in "
          "that environment runs it in its own interpreter.")
 """What an importing machine needs (the model description's and the README's words)."""
+DEFAULT_HORIZON_S = 10.0
+"""The run's length when the master sets no stop time, s (the recording costs about 7 MB
+per simulated second; a stop time may reach ``MAX_DURATION_S``)."""
 _START = (("X_start", "m", "X1 = X2 at the start, at rest"),
           ("Y_start", "m", "Y at the start, at rest"))
 
@@ -88,6 +91,8 @@ class GantryTwinSlave(Fmi2Slave):
         self.default_experiment = DefaultExperiment(0.0, float(config["stop_time_s"]),
                                                     1.0 / self._rate)
         self._plant: Plant | None = None
+        self._refused = ""
+        """Why initialisation failed: every step is refused with it."""
         self._start_time, self._stop_time = 0.0, None
 
     def _real(self, name: str, start: float, causality: Fmi2Causality, unit: str,
@@ -125,33 +130,43 @@ class GantryTwinSlave(Fmi2Slave):
         self._start_time, self._stop_time = start_time, stop_time
 
     def exit_initialization_mode(self) -> None:
-        params = GantryParameters.from_mapping(
-            {key: getattr(self, key) for key in GantryParameters.symbols()})
-        horizon = MAX_DURATION_S if self._stop_time is None else (
-            self._stop_time - self._start_time)
-        seed = self.seed if self._realism.encoder is not None else None
-        self._plant = Plant(params, self._realism, seed, self.X_start, self.Y_start,
-                            horizon, self._rate)
-        self._publish()
+        try:
+            params = GantryParameters.from_mapping(
+                {key: getattr(self, key) for key in GantryParameters.symbols()})
+            horizon = DEFAULT_HORIZON_S if self._stop_time is None else (
+                self._stop_time - self._start_time)
+            if not 0.0 < horizon <= MAX_DURATION_S:
+                raise ValueError(f"the experiment's stop time must be within "
+                                 f"{MAX_DURATION_S:g} s of its start, got {horizon!r} s")
+            seed = self.seed if self._realism.encoder is not None else None
+            self._plant = Plant(params, self._realism, seed, self.X_start, self.Y_start,
+                                horizon, self._rate)
+            self._publish()
+        except Exception as error:  # raised out of the slave it would be fmi2Fatal
+            self._refused = f"initialisation failed: {error_line(error)}"
+            self._plant = None
+            self.log(self._refused, Fmi2Status.error)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         plant = self._plant
         if plant is None:
-            self.log("doStep before initialisation ended", Fmi2Status.error)
+            self.log(self._refused or "doStep before initialisation ended", Fmi2Status.error)
             return False
         if plant.simulation.fault is not None:
             fault = plant.simulation.fault
             self.log(f"the twin stopped at t = {fault.time:.4f} s ({fault.name}): "
                      f"{fault.reason}", Fmi2Status.error)
             return False
-        forces = tuple(float(getattr(self, name)) for name in FORCES)
         try:
-            ticks = plant.ticks_of(current_time - self._start_time, step_size)
+            forces = tuple(float(getattr(self, name)) for name in FORCES)
+            plant.step(forces, plant.ticks_of(current_time - self._start_time, step_size))
+            self._publish()
         except StepError as error:
             self.log(str(error), Fmi2Status.error)
             return False
-        plant.step(forces, ticks)
-        self._publish()
+        except Exception as error:  # raised out of the slave it would be fmi2Fatal
+            self.log(error_line(error), Fmi2Status.error)
+            return False
         fault = plant.simulation.fault
         if fault is not None:
             self.log(f"{fault.name} at t = {fault.time:.4f} s: {fault.reason}",
@@ -167,3 +182,4 @@ class GantryTwinSlave(Fmi2Slave):
         self.fault = plant.fault_code()
         if not all(math.isfinite(getattr(self, name)) for name in ENCODERS):
             self.log("the encoders are not finite", Fmi2Status.warning)
+

@@ -192,7 +192,7 @@ def cmd_fmu(args: argparse.Namespace) -> int:
     from gantry_twin.twin.fmu_export import export_fmu
     from gantry_twin.twin.fmu_slave import NEEDS
 
-    if not str(args.fmu).endswith(".fmu"):
+    if pathlib.Path(args.fmu).suffix != ".fmu":
         raise InputError(f"OUT.fmu {args.fmu!r}: the FMU's file name must end in .fmu")
     check_outputs(args)
     params = machine_params(args.params)
