@@ -2,6 +2,13 @@
 
     python docs/learning_runs.py --out learning_rows.jsonl --seeds 1 2 3 4 --workers 2
     python docs/learning_runs.py --summary learning_rows.jsonl
+    python docs/learning_runs.py --study out/learning/results.parquet   # a sweep's
+
+``--study`` reads what ``gantry-twin sweep studies/learning.toml`` wrote and prints, per
+scenario, controller and structure, the medians over the machines of the peak
+synchronisation error (and the ballbar's radius error) at trial 0 and trial 10, and of
+the error 2-norm at trials 1, 2, 3, 5 and 10 over trial 0's (the study's own
+summary.md has the tracking error and the convergence figures).
 
 A unit is one scenario, one controller and one machine (the exact twin, or the
 paper's realism with its detent and friction phases drawn from the seed as
@@ -123,6 +130,38 @@ def summary(path: pathlib.Path) -> None:
               f"| {norm:.3f} |")
 
 
+def study(path: pathlib.Path) -> None:
+    """Medians over a learning study's machines (its results.parquet)."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path).to_pylist()
+    trials = (1, 2, 3, 5, TRIALS)
+    print("| scenario | controller.ILC | machines | peak sync (µm), trial 0 -> 10 | "
+          "max radius (µm), trial 0 -> 10 | " + " | ".join(f"2-norm {k}/0" for k in trials)
+          + " |")
+    print("| --- | --- | ---: | --- | --- |" + " ---: |" * len(trials))
+    for scenario in SCENARIOS:
+        for controller in CONTROLLERS:
+            for structure in STRUCTURES:
+                prefix = f"{scenario}.{controller}.{structure}."
+                rows = [r for r in table if r.get(prefix + "status") == "ok"]
+                if not rows:
+                    continue
+                cells = []
+                for key in ("peak_sync_error_m", "max_radius_error_m"):
+                    if rows[0].get(f"{prefix}trial0.{key}") is None:
+                        cells.append("")
+                        continue
+                    first = statistics.median(r[f"{prefix}trial0.{key}"] for r in rows)
+                    last = statistics.median(r[f"{prefix}last.{key}"] for r in rows)
+                    cells.append(f"{first * 1e6:.3g} -> {last * 1e6:.3g}")
+                norms = [statistics.median(r[f"{prefix}error_2norm_m.{k}"]
+                                           / r[f"{prefix}error_2norm_m.0"] for r in rows)
+                         for k in trials]
+                print(f"| {scenario} | {controller}.{structure} | {len(rows)} | "
+                      f"{' | '.join(cells)} | {' | '.join(f'{n:.3f}' for n in norms)} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=pathlib.Path)
@@ -131,9 +170,12 @@ def main() -> None:
     parser.add_argument("--payload-seeds", type=int, default=2,
                         help="replay on the heavier payload for the exact twin and this many seeds")
     parser.add_argument("--summary", type=pathlib.Path)
+    parser.add_argument("--study", type=pathlib.Path, help="a learning study's results.parquet")
     args = parser.parse_args()
     if args.summary is not None:
         summary(args.summary)
+    if args.study is not None:
+        study(args.study)
     if args.out is not None:
         run(args.out, args.seeds, args.workers, args.payload_seeds)
 
