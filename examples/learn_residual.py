@@ -4,6 +4,7 @@ against its base controller alone.
 
     pip install -e ".[rl]"                     # Stable-Baselines3 (and PyTorch)
     python examples/learn_residual.py --timesteps 60000 --save residual_sac.zip
+    python examples/learn_residual.py --evaluate residual_sac.zip   # judge it again
     python examples/learn_residual.py --smoke  # the environment side only, no [rl]
 
 The agent acts every 1 ms on the residual of ``independent`` (its forces are added to
@@ -99,22 +100,53 @@ def smoke(steps: int, newtons: float, seed: int) -> None:
     print_evaluation(evaluate(lambda obs: rng.uniform(-1.0, 1.0, 3), newtons, seed, steps))
 
 
-def train(timesteps: int, newtons: float, seed: int, save: str | None) -> None:
+def _sac() -> Any:
     try:
         from stable_baselines3 import SAC
     except ImportError:
         sys.exit("learn_residual.py: training needs the [rl] extra: pip install -e '.[rl]'")
+    return SAC
+
+
+def training_task(policy: Policy, newtons: float, seed: int, episodes: int = 12) -> None:
+    """The training task itself (random moves, new seeds): the medians over ``episodes`` of
+    the return and the errors, the policy against the zero residual."""
+    for label in ("zero residual", "policy"):
+        rows = []
+        for episode in range(episodes):
+            env = suite.load("random-moves", realism="paper", seed=seed + episode)
+            step, total = env.reset(), 0.0
+            while not step.last():
+                flat = np.concatenate(list(step.observation.values()))
+                action = policy(flat) if label == "policy" else np.zeros(3)
+                step = env.step(newtons * np.clip(action, -1.0, 1.0))
+                total += step.reward or 0.0
+            metrics = env.task.metrics()
+            rows.append((total, *(1e6 * metrics[key] for key in METRICS["p2p-sync"])))
+        ret, peak, sync, rms = np.median(np.array(rows), axis=0)
+        print(f"random-moves, {label:13s} return {ret:.1f}, peak tracking {peak:.3g} um, "
+              f"peak sync {sync:.3g} um, rms tracking {rms:.3g} um ({episodes} episodes)")
+
+
+def judge(model: Any, newtons: float, seed: int) -> None:
+    def policy(obs: np.ndarray) -> np.ndarray:
+        return model.predict(obs, deterministic=True)[0]
+
+    print_evaluation(evaluate(policy, newtons, seed + 1000))
+    training_task(policy, newtons, seed + 5000)
+
+
+def train(timesteps: int, newtons: float, seed: int, save: str | None) -> None:
     env = make_env(seed, newtons)
-    model = SAC("MlpPolicy", env, learning_starts=2000, buffer_size=200_000, seed=seed,
-                verbose=0)
+    model = _sac()("MlpPolicy", env, learning_starts=2000, buffer_size=200_000, seed=seed,
+                   verbose=0)
     start, cpu = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=timesteps, progress_bar=False)
     print(f"SAC: {timesteps} steps of {TASK} trained in {time.perf_counter() - start:.0f} s "
           f"wall, {time.process_time() - cpu:.0f} s CPU")
     if save:
         model.save(save)
-    print_evaluation(evaluate(lambda obs: model.predict(obs, deterministic=True)[0], newtons,
-                              seed + 1000))
+    judge(model, newtons, seed)
 
 
 def main() -> None:
@@ -127,9 +159,13 @@ def main() -> None:
                         help="the residual's range per motor, N (40)")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--save", help="where to write the trained policy (.zip)")
+    parser.add_argument("--evaluate", metavar="POLICY.zip",
+                        help="judge a saved policy (what --save wrote) instead of training")
     args = parser.parse_args()
     if args.smoke:
         smoke(args.steps, args.residual_n, args.seed)
+    elif args.evaluate:
+        judge(_sac().load(args.evaluate), args.residual_n, args.seed)
     else:
         train(args.timesteps, args.residual_n, args.seed, args.save)
 
