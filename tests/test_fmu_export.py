@@ -5,6 +5,7 @@ a bad step, a fault and bad options are named."""
 
 from __future__ import annotations
 
+import json
 import pathlib
 import xml.etree.ElementTree as ET
 import zipfile
@@ -266,3 +267,12 @@ def test_a_step_from_no_finite_time_is_refused(fmus: dict[str, pathlib.Path]) ->
         assert fmu.getReal([refs["x1"]]) == [START[0]]
     finally:
         fmu.freeInstance()
+
+
+def test_bench_fmu_reports_a_controller_fmus_cost_per_tick(tmp_path: pathlib.Path) -> None:
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--fmu", "--repeats", "1", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert set(result["controller_us_per_tick"]) == {"fmu", "python", "compiled"}
+    assert result["ticks"] == len(get_scenario("p2p-sync").reference(1.0 / DT).time)
+    assert result["fmu_over_python"] > 0.0

@@ -270,7 +270,7 @@ def build_parser(handed: Mapping[str, Command]) -> _Parser:
 
     fmu = _command(sub, "fmu", "write the twin as an FMI 2.0 co-simulation FMU",
                    commands.cmd_fmu)
-    fmu.add_argument("fmu", metavar="OUT.fmu", help="the FMU to write")
+    fmu.add_argument("fmu_file", metavar="OUT.fmu", help="the FMU to write")
     add_realism_options(fmu)
     fmu.add_argument("--start", nargs=2, type=float, default=(0.0, 0.0), metavar=("X", "Y"),
                      help="where the stage starts at rest, m (default 0 0; the FMU's "

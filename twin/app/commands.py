@@ -192,17 +192,17 @@ def cmd_fmu(args: argparse.Namespace) -> int:
     from gantry_twin.twin.fmu_export import export_fmu
     from gantry_twin.twin.fmu_slave import NEEDS
 
-    if pathlib.Path(args.fmu).suffix != ".fmu":
-        raise InputError(f"OUT.fmu {args.fmu!r}: the FMU's file name must end in .fmu")
+    if pathlib.Path(args.fmu_file).suffix != ".fmu":
+        raise InputError(f"OUT.fmu {args.fmu_file!r}: the FMU's file name must end in .fmu")
     check_outputs(args)
     params = machine_params(args.params)
     seed = realism_options(args)["seed"]
     try:
-        write_output(args.fmu, lambda path: export_fmu(
+        write_output(args.fmu_file, lambda path: export_fmu(
             path, params, args.realism or "exact", seed, tuple(args.start), args.control_rate))
     except ValueError as error:
         raise InputError(str(error)) from None
-    print(f"wrote {args.fmu}: FMI 2.0 co-simulation, inputs F1 F2 Fy (N), outputs x1 x2 y "
+    print(f"wrote {args.fmu_file}: FMI 2.0 co-simulation, inputs F1 F2 Fy (N), outputs x1 x2 y "
           f"vx1 vx2 vy yaw fault. {NEEDS}")
     return 0
 

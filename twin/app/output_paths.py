@@ -21,7 +21,7 @@ from .cli_support import InputError
 __all__ = ["FILE_OUTPUTS", "check_outputs", "input_files"]
 
 FILE_OUTPUTS = ("json", "rrd", "series", "png", "markdown", "save_params",
-                "save_compensation", "xml", "fmu")
+                "save_compensation", "xml", "fmu_file")
 """The options naming an output file (``compare --series`` names a folder)."""
 _FOLDER_OUTPUTS = ("out",)
 _INPUTS = ("params", "model_params", "compensation", "realism", "scenario")
@@ -43,8 +43,12 @@ def input_files(args: argparse.Namespace) -> dict[pathlib.Path, str]:
     return found
 
 
+_POSITIONAL = {"scenario": "the scenario", "fmu_file": "OUT.fmu"}
+"""Arguments without an option's name, as a message names them."""
+
+
 def _option(key: str) -> str:
-    return "the scenario" if key == "scenario" else "--" + key.replace("_", "-")
+    return _POSITIONAL.get(key, "--" + key.replace("_", "-"))
 
 
 def _nearest_existing(path: pathlib.Path) -> pathlib.Path:
