@@ -27,7 +27,6 @@ import gymnasium
 import numpy as np
 
 import gantry_twin  # noqa: F401 (registers GantryTwin/<task>-v0)
-from gantry_twin import suite
 
 TASK = "GantryTwin/random-moves-v0"
 EVALUATED = ("p2p-sync", "ballbar")
@@ -48,30 +47,43 @@ class ScaledResidual(gymnasium.ActionWrapper):
         return self.newtons * np.clip(action, -1.0, 1.0)
 
 
-def make_env(seed: int, newtons: float) -> gymnasium.Env:
-    """The training environment: random moves under the paper's realism."""
-    env = gymnasium.make(TASK, realism="paper", seed=seed)
+def make_env(seed: int, newtons: float, task: str = TASK) -> gymnasium.Env:
+    """The training environment (random moves under the paper's realism), or ``task``'s
+    through the same wrappers: the policy sees its observations flattened as in training
+    (Gymnasium's Dict space orders them by name, not as the dm_env spec does)."""
+    env = gymnasium.make(task, realism="paper", seed=seed)
     return ScaledResidual(gymnasium.wrappers.FlattenObservation(env), newtons)
 
 
+def episode(policy: Policy | None, task: str, newtons: float, seed: int,
+            max_steps: int | None = None) -> tuple[float, dict[str, Any], str]:
+    """One episode of ``task`` (the machine and noise of ``seed``) with ``policy``'s
+    action in [-1, 1]^3, or the zero residual (None): the return, the metrics and the
+    fault's name ("" for none)."""
+    env = make_env(seed, newtons, task)
+    observation, _ = env.reset()
+    total, steps, done = 0.0, 0, False
+    while not done and (max_steps is None or steps < max_steps):
+        action = np.zeros(3) if policy is None else policy(observation)
+        observation, reward, terminated, truncated, _ = env.step(action)
+        total, steps, done = total + float(reward), steps + 1, terminated or truncated
+    gantry = env.unwrapped.task
+    fault = gantry.fault
+    return total, gantry.metrics(), "" if fault is None else fault.name
+
+
 def evaluate(policy: Policy, newtons: float, seed: int, max_steps: int | None = None
-             ) -> dict[str, dict[str, dict[str, float]]]:
+             ) -> dict[str, dict[str, dict[str, Any]]]:
     """``policy``'s episodes and the base controller's (zero residual) on each scenario of
     :data:`EVALUATED`, on the same machine and noise seed: their metrics."""
-    out: dict[str, dict[str, dict[str, float]]] = {}
+    out: dict[str, dict[str, dict[str, Any]]] = {}
     for scenario in EVALUATED:
         out[scenario] = {}
-        for label in ("independent", "independent + policy"):
-            env = suite.load(scenario, realism="paper", seed=seed)
-            step, steps = env.reset(), 0
-            while not step.last() and (max_steps is None or steps < max_steps):
-                flat = np.concatenate(list(step.observation.values()))
-                action = policy(flat) if label != "independent" else np.zeros(3)
-                step = env.step(newtons * np.clip(action, -1.0, 1.0))
-                steps += 1
-            out[scenario][label] = {key: env.task.metrics()[key] for key in METRICS[scenario]}
-            fault = env.task.fault
-            out[scenario][label]["fault"] = fault.name if fault is not None else ""
+        for label, acting in (("independent", None), ("independent + policy", policy)):
+            _, metrics, fault = episode(acting, f"GantryTwin/{scenario}-v0", newtons, seed,
+                                        max_steps)
+            out[scenario][label] = {key: metrics[key] for key in METRICS[scenario]}
+            out[scenario][label]["fault"] = fault
     return out
 
 
@@ -111,17 +123,10 @@ def _sac() -> Any:
 def training_task(policy: Policy, newtons: float, seed: int, episodes: int = 12) -> None:
     """The training task itself (random moves, new seeds): the medians over ``episodes`` of
     the return and the errors, the policy against the zero residual."""
-    for label in ("zero residual", "policy"):
+    for label, acting in (("zero residual", None), ("policy", policy)):
         rows = []
-        for episode in range(episodes):
-            env = suite.load("random-moves", realism="paper", seed=seed + episode)
-            step, total = env.reset(), 0.0
-            while not step.last():
-                flat = np.concatenate(list(step.observation.values()))
-                action = policy(flat) if label == "policy" else np.zeros(3)
-                step = env.step(newtons * np.clip(action, -1.0, 1.0))
-                total += step.reward or 0.0
-            metrics = env.task.metrics()
+        for k in range(episodes):
+            total, metrics, _ = episode(acting, TASK, newtons, seed + k)
             rows.append((total, *(1e6 * metrics[key] for key in METRICS["p2p-sync"])))
         ret, peak, sync, rms = np.median(np.array(rows), axis=0)
         print(f"random-moves, {label:13s} return {ret:.1f}, peak tracking {peak:.3g} um, "

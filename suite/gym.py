@@ -25,6 +25,11 @@ class GantryEnv(DmControlCompatibilityV0):
     def __init__(self, task: str, render_mode: str | None = None, **options: Any) -> None:
         super().__init__(load(task, **options), render_mode=render_mode)
 
+    @property
+    def task(self) -> Any:
+        """The dm_control task (``GantryTask``): ``metrics()``, ``fault`` of the episode."""
+        return self._env.task
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[Any, dict[str, Any]]:
         if seed is not None:  # Shimmy seeds the task's draws; the encoder noise too
