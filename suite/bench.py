@@ -15,11 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from gantry_twin.controllers import BASELINE, make_controller
-from gantry_twin.twin.app.bench import bare_step_time
-from gantry_twin.twin.machine import GantryTwin
-from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ, simulate
-from gantry_twin.twin.scenarios import get_scenario
+from gantry_twin.controllers import BASELINE
+from gantry_twin.twin.app.bench import bare_run_time, timed_run
+from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ
 from gantry_twin.twin.supervision import DEFAULT_LIMITS
 
 from .environment import DEFAULT_CONTROL_PERIOD_S, load
@@ -45,16 +43,6 @@ def _episode(env: Any, gym: bool) -> tuple[float, float, int]:
     return time.perf_counter() - wall, time.process_time() - cpu, steps
 
 
-def _run_time(controller: str) -> float:
-    twin = GantryTwin()
-    law = make_controller(controller, twin.params, 1.0 / DEFAULT_CONTROL_RATE_HZ,
-                          twin.force_limits)
-    start = time.process_time()
-    simulate(twin, law, get_scenario(BENCH_TASK).reference(DEFAULT_CONTROL_RATE_HZ),
-             limits=DEFAULT_LIMITS)  # supervised, as the environment's episodes are
-    return time.process_time() - start
-
-
 def run_env_bench(repeats: int = 5, controller: str = BASELINE,
                   control_period_s: float = DEFAULT_CONTROL_PERIOD_S) -> dict[str, Any]:
     """Best-of-``repeats`` times of the residual environment, and their ratios."""
@@ -70,9 +58,10 @@ def run_env_bench(repeats: int = 5, controller: str = BASELINE,
         best["wall"], best["cpu"] = min(best["wall"], wall), min(best["cpu"], cpu)
         wall, cpu, _ = _episode(gym, gym=True)
         best["gym_wall"], best["gym_cpu"] = min(best["gym_wall"], wall), min(best["gym_cpu"], cpu)
-        best["run"] = min(best["run"], _run_time(controller))
-        ticks = env.task.episode.ticks_done
-        best["bare"] = min(best["bare"], bare_step_time(GantryTwin(), ticks) * ticks)
+        # supervised, as the environment's episodes are
+        best["run"] = min(best["run"], timed_run(controller, scenario=BENCH_TASK,
+                                                 limits=DEFAULT_LIMITS)[0])
+        best["bare"] = min(best["bare"], bare_run_time(env.task.episode.ticks_done))
     simulated = env.task.episode.ticks_done / DEFAULT_CONTROL_RATE_HZ
     return {
         "task": BENCH_TASK, "controller": controller, "control_period_s": control_period_s,

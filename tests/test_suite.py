@@ -4,6 +4,7 @@ zero residual against ``run``, faults, bad actions and seeding."""
 from __future__ import annotations
 
 import csv
+import json
 import pathlib
 import subprocess
 import sys
@@ -200,3 +201,12 @@ def test_the_example_runs_its_environment_side_without_the_rl_extra() -> None:
     assert done.returncode == 0, done.stderr
     assert "200 random steps of GantryTwin/random-moves-v0" in done.stdout
     assert "p2p-sync (--realism paper):" in done.stdout and "ballbar" in done.stdout
+
+
+def test_bench_env_reports_the_ratio(tmp_path: pathlib.Path) -> None:
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--env", "--repeats", "1", "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    ticks = len(get_scenario("p2p-sync").reference(1e4).time)
+    assert result["agent_steps"] == -(-ticks // 10)  # 1 ms steps of ten 0.1 ms ticks
+    assert result["ratio"] > 0.0 and result["run_ratio"] > 0.0

@@ -46,11 +46,14 @@ from gantry_twin.models import GantryParameters
 from gantry_twin.twin.friction import STICK_EQUALITIES
 from gantry_twin.twin.machine import GantryTwin
 from gantry_twin.twin.native import install_zero_timer
-from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ, simulate
+from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ, Recording, simulate
 from gantry_twin.twin.scenarios import get_scenario
+from gantry_twin.twin.supervision import Limits
+from gantry_twin.twin.ticks import substeps_per_tick
 from gantry_twin.twin.units import US
 
-__all__ = ["PYTHON_CONTROLLER", "UserPD", "bare_step_time", "run_bench"]
+__all__ = ["PYTHON_CONTROLLER", "UserPD", "bare_run_time", "bare_step_time", "run_bench",
+           "timed_run"]
 
 PYTHON_CONTROLLER = "python (README's PD)"
 """The name the bench gives the controller a user writes in plain Python."""
@@ -89,6 +92,26 @@ def bare_step_time(twin: GantryTwin, steps: int) -> float:
     start = time.process_time()
     mujoco.mj_step(twin.model, twin.data, nstep=steps)
     return (time.process_time() - start) / steps
+
+
+def bare_run_time(ticks: int) -> float:
+    """CPU seconds of bare ``mj_step`` over ``ticks`` control ticks at the default rate."""
+    twin = GantryTwin()
+    steps = ticks * substeps_per_tick(twin.model, DEFAULT_CONTROL_RATE_HZ)
+    return bare_step_time(twin, steps) * steps
+
+
+def timed_run(controller: str, *, scenario: str = "p2p-sync", native: bool = True,
+              limits: Limits | None = None) -> tuple[float, Recording]:
+    """CPU seconds of one run of ``scenario`` with ``controller`` (what ``--controller``
+    takes) on the Table I twin at the default rate, and its recording."""
+    twin = GantryTwin()
+    law = make_controller(controller, twin.params, 1.0 / DEFAULT_CONTROL_RATE_HZ,
+                          twin.force_limits)
+    reference = get_scenario(scenario).reference(DEFAULT_CONTROL_RATE_HZ)
+    start = time.process_time()
+    recording = simulate(twin, law, reference, limits=limits, native=native)
+    return time.process_time() - start, recording
 
 
 def _friction_step_time(twin: GantryTwin, steps: int) -> float:

@@ -14,18 +14,13 @@ from __future__ import annotations
 
 import pathlib
 import tempfile
-import time
 from typing import Any
 
-from gantry_twin.controllers import make_controller
 from gantry_twin.twin.fmu_export import build_pid_fmu
 from gantry_twin.twin.machine import GantryTwin
-from gantry_twin.twin.runner import DEFAULT_CONTROL_RATE_HZ, simulate
-from gantry_twin.twin.scenarios import get_scenario
-from gantry_twin.twin.ticks import substeps_per_tick
 from gantry_twin.twin.units import US
 
-from .bench import bare_step_time
+from .bench import bare_run_time, timed_run
 
 __all__ = ["FMU_BENCH_SCENARIO", "run_fmu_bench"]
 
@@ -34,15 +29,10 @@ _LAW = "independent-pid"
 
 
 def _run_time(controller: str, native: bool) -> tuple[float, int]:
-    twin = GantryTwin()
-    law = make_controller(controller, twin.params, 1.0 / DEFAULT_CONTROL_RATE_HZ,
-                          twin.force_limits)
-    reference = get_scenario(FMU_BENCH_SCENARIO).reference(DEFAULT_CONTROL_RATE_HZ)
-    start = time.process_time()
-    recording = simulate(twin, law, reference, native=native)
+    seconds, recording = timed_run(controller, scenario=FMU_BENCH_SCENARIO, native=native)
     if recording.fault is not None:
         raise RuntimeError(f"bench --fmu: {controller} faulted: {recording.fault.reason}")
-    return time.process_time() - start, len(recording.time)
+    return seconds, len(recording.time)
 
 
 def run_fmu_bench(repeats: int = 5) -> dict[str, Any]:
@@ -60,9 +50,7 @@ def run_fmu_bench(repeats: int = 5) -> dict[str, Any]:
             best["fmu"] = min(best["fmu"], seconds)
             best["python"] = min(best["python"], _run_time(_LAW, native=False)[0])
             best["compiled"] = min(best["compiled"], _run_time(_LAW, native=True)[0])
-            twin = GantryTwin()
-            steps = ticks * substeps_per_tick(twin.model, DEFAULT_CONTROL_RATE_HZ)
-            best["bare"] = min(best["bare"], bare_step_time(twin, steps) * steps)
+            best["bare"] = min(best["bare"], bare_run_time(ticks))
     per_tick = {key: (value - best["bare"]) / ticks for key, value in best.items()
                 if key != "bare"}
     return {"scenario": FMU_BENCH_SCENARIO, "controller": _LAW, "ticks": ticks,
